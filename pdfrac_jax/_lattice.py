@@ -3,8 +3,9 @@
 Bond arrays have shape [n_offsets, *grid]: entry (k, i) is the bond from node i to
 node i + offsets[k]. Only half of the stencil is stored (the first nonzero integer
 component of each offset is positive); the reverse bond is the same bond. Neighbour
-values are read by slicing a zero-padded copy of a node field (no gathers), and bond
-values are returned to both end nodes by adding into a padded buffer.
+values are read by slicing a zero-padded copy of a node field, and a bond's value
+reaches its far end node by slicing a padded copy of the bond array (no gather or
+scatter anywhere).
 """
 
 import itertools
@@ -107,6 +108,14 @@ class Lattice(eqx.Module):
         """Values at i + offsets[k] from a padded node field (zero outside the grid)."""
         return padded[self._window(self.offsets[k], padded.ndim - self.dim)]
 
+    def incoming(self, bond_values: Array, k: int, fill: float = 0.0) -> Array:
+        """At each node j, the value of bond k that ends there: bond_values[..., j - offsets[k]]
+        (`fill` where j - offsets[k] is off the grid). Read from a padded copy: no scatter."""
+        lead = bond_values.ndim - self.dim
+        widths = [(0, 0)] * lead + [(self.halo, self.halo)] * self.dim
+        padded = jnp.pad(bond_values, widths, constant_values=fill)
+        return padded[self._window(tuple(-c for c in self.offsets[k]), lead)]
+
     def to_nodes(self, bond_values, reverse_values=None, reduce: str = "add") -> Array:
         """Collect half-bond values at both end nodes.
 
@@ -115,25 +124,15 @@ class Lattice(eqx.Module):
         """
         if reverse_values is None:
             reverse_values = bond_values
-        first = bond_values[0]
-        lead = first.ndim - self.dim
+        if reduce not in ("add", "max"):
+            raise ValueError(f"reduce = {reduce!r}; use 'add' or 'max'.")
+        combine = jnp.add if reduce == "add" else jnp.maximum
         fill = 0.0 if reduce == "add" else -jnp.inf
-        acc = jnp.full(
-            first.shape[:lead] + tuple(n + 2 * self.halo for n in self.shape),
-            fill,
-            dtype=first.dtype,
-        )
-        centre = None
+        total = None
         for k, (fwd, rev) in enumerate(zip(bond_values, reverse_values, strict=True)):
-            window = self._window(self.offsets[k], lead)
-            if reduce == "add":
-                centre = fwd if centre is None else centre + fwd
-                acc = acc.at[window].add(rev)
-            else:
-                centre = fwd if centre is None else jnp.maximum(centre, fwd)
-                acc = acc.at[window].max(rev)
-        interior = acc[self._window((0,) * self.dim, lead)]
-        return centre + interior if reduce == "add" else jnp.maximum(centre, interior)
+            both = combine(fwd, self.incoming(rev, k, fill))
+            total = both if total is None else combine(total, both)
+        return total
 
     def bonds_in_body(self) -> list[Array]:
         """Per offset: both ends of the bond in the material."""

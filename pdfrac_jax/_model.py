@@ -10,6 +10,7 @@ Nodes carry the volume V = h^d. In 2D everything is per unit thickness (E in J/m
 
 import equinox as eqx
 import jax.numpy as jnp
+from jax import lax
 from jaxtyping import Array, Bool, Float
 
 from ._degradation import AbstractDegradation, InstantBreak
@@ -47,13 +48,14 @@ def kernel(model: Model, lattice: Lattice) -> Float[Array, " bonds"]:
 def bond_r(lattice: Lattice, u: Float[Array, "dim *grid"]) -> list[Float[Array, "*grid"]]:
     """r = sqrt(L) S for every half bond (a list over offsets)."""
     padded = lattice.pad(u)
-    L = lattice.bond_lengths()
+    # One reciprocal per offset, then a multiply per bond (not a division per bond).
+    inv_sqrt_L = lax.rsqrt(lattice.bond_lengths())
     e = lattice.unit_vectors
     out = []
     for k in range(len(lattice.offsets)):
         du = lattice.neighbour(padded, k) - u
         stretch = sum(float(e[k, c]) * du[c] for c in range(lattice.dim))
-        out.append(stretch / jnp.sqrt(L[k]))
+        out.append(stretch * inv_sqrt_L[k])
     return out
 
 
@@ -78,14 +80,20 @@ def force_density(
     """
     coef = 2.0 * kernel(model, lattice) * lattice.node_volume() / jnp.sqrt(lattice.bond_lengths())
     e = lattice.unit_vectors
-    forward, reverse = [], []
+    mags = []
     for k in range(len(lattice.offsets)):
         slope = model.potential.dg(r[k]) if dg is None else dg[k]
-        mag = coef[k] * gamma[k] * slope
-        vec = jnp.stack([float(e[k, c]) * mag for c in range(lattice.dim)])
-        forward.append(vec)
-        reverse.append(-vec)
-    return lattice.to_nodes(forward, reverse)
+        mags.append(coef[k] * gamma[k] * slope)
+    # The bond k at i pushes i by +e_k mag and i + o_k by -e_k mag. Each node gathers
+    # its reverse share from a padded copy of mag (no scatter), one component at a time
+    # (a stacked [d, *grid] force per bond makes XLA redo the bond's work per component).
+    incoming = [lattice.incoming(mags[k], k) for k in range(len(mags))]
+    return jnp.stack(
+        [
+            sum(float(e[k, c]) * (mags[k] - incoming[k]) for k in range(len(mags)))
+            for c in range(lattice.dim)
+        ]
+    )
 
 
 def pair_energy_weight(model: Model, lattice: Lattice) -> Float[Array, " bonds"]:

@@ -6,7 +6,6 @@ from collections.abc import Callable
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from ._errors import SimulationError
@@ -16,7 +15,7 @@ from ._model import (
     strain_concentration,
     strain_energy_density,
 )
-from ._solver import Simulation, advance_donated, energies
+from ._solver import Simulation, advance, energies, first_nonfinite_step
 from ._state import State
 
 FIELD_UNITS = {"u": "m", "v": "m/s", "damage": "1", "W": "J/m^3", "Z": "1"}
@@ -179,7 +178,8 @@ def solve(
     each chunk: a non-finite state raises SimulationError naming the step and time,
     and if energy_tolerance > 0, |residual| > energy_tolerance x (K + E + D + |W_ext|)
     raises SimulationError (the signature of an unstable time step). The caller's
-    `state` is left intact (the run works on a copy whose buffers are then donated).
+    `state` is left intact (no buffers are donated: the chunk's start state is kept to
+    name the first non-finite step exactly by re-running that chunk).
     With keep_frames=False, frames only go to `on_frame` (for long runs written to disk).
     """
     dt = float(sim.dt)
@@ -193,7 +193,6 @@ def solve(
     current = 0
     compiled_lengths: set[int] = set()
     steady_time, steady_steps = 0.0, 0
-    state = jax.tree_util.tree_map(jnp.copy, state)
 
     def save(st):
         due = saveat.fields_at(int(st.step) - step0)
@@ -211,7 +210,7 @@ def solve(
     for target in targets:
         chunk = target - current
         t0 = _time.perf_counter()
-        state = advance_donated(sim, state, chunk)
+        start, state = state, advance(sim, state, chunk)
         bad = int(state.nonfinite_step)  # blocks until the chunk is done
         if chunk in compiled_lengths:
             steady_time += _time.perf_counter() - t0
@@ -220,6 +219,7 @@ def solve(
             compile_time += _time.perf_counter() - t0
             compiled_lengths.add(chunk)
         if bad >= 0:
+            bad = int(first_nonfinite_step(sim, start, chunk))  # the exact step
             raise SimulationError(
                 f"non-finite state at step {bad - step0} (t = {(bad - step0) * dt:.6g} s, "
                 f"dt = {dt:.4g} s). The time step is probably above the stability limit "

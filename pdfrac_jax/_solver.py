@@ -3,7 +3,7 @@
 import equinox as eqx
 import jax.numpy as jnp
 from jax import lax
-from jaxtyping import Array, Float
+from jaxtyping import Array, Float, Int
 
 from ._lattice import Lattice
 from ._loads import BodyForce, body_force
@@ -52,8 +52,9 @@ def step(sim: Simulation, state: State) -> State:
     u = state.u + du
     r = bond_r(lattice, u)
     intact_k, history_k, gamma_new, slopes = [], [], [], []
-    # Energy released by degradation, summed into one node-shaped array and reduced once:
-    # a full reduction per offset costs more than the sum (float64: 7 ms vs 1 ms per step).
+    # Energy released by degradation, per node (each half bond at its first node): the
+    # step reduces nothing; `advance` sums the pending arrays once per call (a reduction
+    # per step cost ~1.5 ms of a 4.3 ms float32 step on the paper grid).
     released = jnp.zeros(lattice.shape, u.dtype)
     w = pair_energy_weight(model, lattice)
     for k in range(n_off):
@@ -72,35 +73,75 @@ def step(sim: Simulation, state: State) -> State:
         gamma_new.append(gam)
     t_new = state.time + dt
     b_new = body_force(sim.loads, t_new, u)
-    a = (force_density(model, lattice, r, gamma_new, slopes) + b_new) / model.density
+    a = (force_density(model, lattice, r, gamma_new, slopes) + b_new) * (1.0 / model.density)
     a = jnp.where(lattice.material, a, 0.0)
     v = v_half + 0.5 * dt * a
 
-    external_work = state.external_work
-    damage_energy = state.damage_energy
+    pending_work = state.pending_external_work
+    pending_damage = state.pending_damage_energy
     if sim.track_energy:
         b_old = body_force(sim.loads, state.time, u)
-        external_work = external_work + lattice.node_volume() * jnp.sum(0.5 * (b_old + b_new) * du)
-        damage_energy = damage_energy + jnp.sum(released)
-    # One reduction: a NaN or inf anywhere in v makes the sum non-finite, and u only becomes
-    # non-finite through v (u' = u + dt v_half). Saves ~0.4 ms/step on the paper grid
-    # against checking every entry of u and v.
-    finite = jnp.isfinite(jnp.sum(v))
-    nonfinite_step = jnp.where(
-        (state.nonfinite_step < 0) & ~finite, state.step + 1, state.nonfinite_step
+        power = 0.5 * (b_old + b_new) * du
+        # Components added one by one: jnp.sum(axis=0) becomes a YNNPACK reduction on
+        # CPU that took 1.8 ms/step on the paper grid; this stays in a loop fusion.
+        work = lattice.node_volume() * sum(power[c] for c in range(lattice.dim))
+        pending_work = pending_work + work
+        pending_damage = pending_damage + released
+    return eqx.tree_at(
+        lambda s: (
+            s.u,
+            s.v,
+            s.a,
+            s.intact,
+            s.history,
+            s.time,
+            s.step,
+            s.pending_external_work,
+            s.pending_damage_energy,
+        ),
+        state,
+        (
+            u,
+            v,
+            a,
+            jnp.stack(intact_k),
+            None if state.history is None else jnp.stack(history_k),
+            t_new,
+            state.step + 1,
+            pending_work,
+            pending_damage,
+        ),
+        is_leaf=lambda x: x is None,
     )
-    return State(
-        u=u,
-        v=v,
-        a=a,
-        intact=jnp.stack(intact_k),
-        history=None if state.history is None else jnp.stack(history_k),
-        time=t_new,
-        step=state.step + 1,
-        external_work=external_work,
-        damage_energy=damage_energy,
-        reference_energy=state.reference_energy,
-        nonfinite_step=nonfinite_step.astype(state.nonfinite_step.dtype),
+
+
+def fold(state: State) -> State:
+    """Sum the pending per-node energy contributions into the totals and check finiteness.
+
+    One reduction per field per call instead of per step. A NaN or inf in u or v makes
+    its sum non-finite (and, once there, stays: u' = u + dt v_half); the step at which
+    it was found is recorded in nonfinite_step.
+    """
+    finite = jnp.isfinite(jnp.sum(state.u)) & jnp.isfinite(jnp.sum(state.v))
+    nonfinite_step = jnp.where(
+        (state.nonfinite_step < 0) & ~finite, state.step, state.nonfinite_step
+    )
+    return eqx.tree_at(
+        lambda s: (
+            s.external_work,
+            s.damage_energy,
+            s.pending_external_work,
+            s.pending_damage_energy,
+            s.nonfinite_step,
+        ),
+        state,
+        (
+            state.external_work + jnp.sum(state.pending_external_work),
+            state.damage_energy + jnp.sum(state.pending_damage_energy),
+            jnp.zeros_like(state.pending_external_work),
+            jnp.zeros_like(state.pending_damage_energy),
+            nonfinite_step.astype(state.nonfinite_step.dtype),
+        ),
     )
 
 
@@ -109,17 +150,34 @@ def _scan_steps(sim: Simulation, state: State, n_steps: int) -> State:
         return step(sim, s), None
 
     out, _ = lax.scan(body, state, None, length=n_steps)
-    return out
+    return fold(out)
 
 
 @eqx.filter_jit
 def advance(sim: Simulation, state: State, n_steps: int) -> State:
-    """`n_steps` (static) velocity-Verlet steps by `lax.scan`, jit-compiled."""
+    """`n_steps` (static) velocity-Verlet steps by `lax.scan`, jit-compiled, then `fold`."""
     return _scan_steps(sim, state, n_steps)
 
 
-# The runner's version gives the old state's buffers to the new one (no copy per chunk).
+# The same with the old state's buffers given to the new one (no copy per call).
 advance_donated = eqx.filter_jit(_scan_steps, donate="all-except-first")
+
+
+@eqx.filter_jit
+def first_nonfinite_step(sim: Simulation, state: State, n_steps: int) -> Int[Array, ""]:
+    """Re-run n_steps from `state`, checking every step: the first step (as state.step
+    counts) whose u or v is not finite, or -1. `solve` calls it only after `advance`
+    found a non-finite state, to name the step exactly."""
+
+    def body(carry, _):
+        s, first = carry
+        s = step(sim, s)
+        bad = ~(jnp.isfinite(jnp.sum(s.u)) & jnp.isfinite(jnp.sum(s.v)))
+        first = jnp.where((first < 0) & bad, s.step, first)
+        return (s, first), None
+
+    (_, first), _ = lax.scan(body, (state, jnp.asarray(-1, jnp.int32)), None, length=n_steps)
+    return first
 
 
 def kinetic_energy(sim: Simulation, state: State) -> Float[Array, ""]:
@@ -134,8 +192,8 @@ def energies(sim: Simulation, state: State) -> dict[str, Float[Array, ""]]:
     """
     K = kinetic_energy(sim, state)
     E = elastic_energy(sim.model, sim.lattice, state.u, state.intact, state.history)
-    D = state.damage_energy
-    W = state.external_work
+    D = state.damage_energy + jnp.sum(state.pending_damage_energy)
+    W = state.external_work + jnp.sum(state.pending_external_work)
     return dict(
         kinetic=K,
         elastic=E,
@@ -201,6 +259,8 @@ def _initial_state(sim: Simulation, u, v) -> State:
         step=jnp.zeros((), jnp.int32),
         external_work=jnp.zeros((), dtype),
         damage_energy=jnp.zeros((), dtype),
+        pending_external_work=jnp.zeros(lattice.shape, dtype),
+        pending_damage_energy=jnp.zeros(lattice.shape, dtype),
         reference_energy=jnp.zeros((), dtype),
         nonfinite_step=jnp.asarray(-1, jnp.int32),
     )

@@ -11,8 +11,12 @@ class State(eqx.Module):
     intact: bond exists and has not failed, [n_offsets, *grid];
     history: the degradation law's per-bond history (None for laws without one);
     time (s), step; external_work and damage_energy: accumulated external work of the
-    body force and energy removed by degrading bonds (J/m in 2D); reference_energy:
-    K + E + D at t = 0; nonfinite_step: first step whose state was not finite (-1: none).
+    body force and energy removed by degrading bonds (J/m in 2D), up to the end of the
+    last `advance` call; pending_external_work and pending_damage_energy: the per-node
+    contributions of the steps since then (J/m in 2D per node; `advance` folds them into
+    the totals, so the step itself needs no reduction); reference_energy: K + E + D at
+    t = 0; nonfinite_step: -1, or the step at which the state was found non-finite
+    (`advance` checks at the end of each call; `solve` then locates the first bad step).
     """
 
     u: Float[Array, "dim *grid"]
@@ -24,5 +28,7 @@ class State(eqx.Module):
     step: Int[Array, ""]
     external_work: Float[Array, ""]
     damage_energy: Float[Array, ""]
+    pending_external_work: Float[Array, "*grid"]
+    pending_damage_energy: Float[Array, "*grid"]
     reference_energy: Float[Array, ""]
     nonfinite_step: Int[Array, ""]
