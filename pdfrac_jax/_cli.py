@@ -17,10 +17,24 @@ def _enable_precision(scene_arg):
     return scene
 
 
+def _default_compile_cache() -> str:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.environ.get("PDFRAC_COMPILE_CACHE", os.path.join(base, "pdfrac_jax", "xla"))
+
+
+def _enable_compile_cache(path: str) -> None:
+    # JAX's persistent cache: a rerun of a scene of the same size and precision loads its
+    # compiled steps and frames (~3-4 s on the paper grid) instead of compiling them.
+    if path and path != "off":
+        jax.config.update("jax_compilation_cache_dir", path)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+
+
 def _cmd_run(args) -> int:
     from . import __version__
     from ._job import run_scene
 
+    _enable_compile_cache(args.compile_cache)
     scene = _enable_precision(args.scene)
     output = args.output or "pdfrac_out.h5"
     print(
@@ -115,6 +129,13 @@ def main(argv=None) -> int:
     p.add_argument("scene", nargs="?", help="built-in scene name or TOML file")
     p.add_argument("-o", "--output", help="HDF5 output file (default pdfrac_out.h5)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress line")
+    p.add_argument(
+        "--compile-cache",
+        default=_default_compile_cache(),
+        metavar="DIR",
+        help="persistent XLA compilation cache, 'off' for none (default $PDFRAC_COMPILE_CACHE "
+        "or ~/.cache/pdfrac_jax/xla)",
+    )
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("info", help="nodes, bonds, memory, dt limit, estimated run time")
     p.add_argument("scene", nargs="?", help="built-in scene name or TOML file")

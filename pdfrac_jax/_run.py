@@ -15,7 +15,13 @@ from ._model import (
     strain_concentration,
     strain_energy_density,
 )
-from ._solver import Simulation, advance, energies, first_nonfinite_step
+from ._solver import (
+    Simulation,
+    advance_async,
+    dispatch_jit,
+    energies,
+    first_nonfinite_step,
+)
 from ._state import State
 
 FIELD_UNITS = {"u": "m", "v": "m/s", "damage": "1", "W": "J/m^3", "Z": "1"}
@@ -71,8 +77,7 @@ class SaveAt(eqx.Module):
         return tuple(f for f in FIELD_UNITS if f in due)
 
 
-@eqx.filter_jit
-def compute_frame(sim: Simulation, state: State, fields: tuple[str, ...], with_energies: bool):
+def _frame(sim: Simulation, state: State, fields: tuple[str, ...], with_energies: bool):
     """The requested fields and energies of one state (jit; only these are computed)."""
     model, lattice = sim.model, sim.lattice
     out = {}
@@ -95,15 +100,16 @@ def compute_frame(sim: Simulation, state: State, fields: tuple[str, ...], with_e
     return out
 
 
-@eqx.filter_jit
+compute_frame = eqx.filter_jit(_frame)
+_frame_async = dispatch_jit(_frame)
+
+
 def _balance(e: dict):
     """(residual, energy scale K + E + D + |W_ext|) of an energies dict (JAX or NumPy)."""
     return e["residual"], e["kinetic"] + e["elastic"] + e["damage"] + abs(e["external_work"])
 
 
-@eqx.filter_jit
-def _energy_check(sim: Simulation, state: State):
-    return _balance(energies(sim, state))
+_energy_check_async = dispatch_jit(lambda sim, state: _balance(energies(sim, state)))
 
 
 class Solution(eqx.Module):
@@ -116,8 +122,9 @@ class Solution(eqx.Module):
     field_times: dict
     energies: dict
     state: State  # final state
-    # wall_time: whole solve (s); compile_time: chunks whose scan length was new (compile
-    # plus run); ms_per_step: the other chunks' time per step (steady state, no saves).
+    # wall_time: whole solve (s); compile_time: the calls that compiled a new scan length
+    # (the steps themselves then run queued); ms_per_step: completion-to-completion time
+    # per step of the other chunks (steady state, including the saved frames' compute).
     wall_time: float
     compile_time: float
     ms_per_step: float
@@ -174,63 +181,62 @@ def solve(
 ) -> Solution:
     """Advance `state` by n_steps, saving at saveat.steps (relative to state.step = 0).
 
-    Steps run in jit-compiled `lax.scan` chunks of at most `check_every` steps. After
-    each chunk: a non-finite state raises SimulationError naming the step and time,
-    and if energy_tolerance > 0, |residual| > energy_tolerance x (K + E + D + |W_ext|)
-    raises SimulationError (the signature of an unstable time step). The caller's
-    `state` is left intact (no buffers are donated: the chunk's start state is kept to
-    name the first non-finite step exactly by re-running that chunk).
+    Steps run in jit-compiled `lax.scan` chunks of at most `check_every` steps, cut at
+    every save step; each chunk is queued before the previous chunk's frame is written.
+    After each chunk a non-finite state raises SimulationError naming the first bad step
+    and its time. If energy_tolerance > 0, |residual| > energy_tolerance x (K + E + D +
+    |W_ext|) raises SimulationError (the signature of an unstable time step); it is
+    checked at every frame with energies and otherwise every `check_every` steps. The
+    caller's `state` is left intact (no buffers are donated: a chunk's start state is
+    kept to locate a non-finite step exactly by re-running that chunk).
     With keep_frames=False, frames only go to `on_frame` (for long runs written to disk).
     """
     dt = float(sim.dt)
     save_steps = [s for s in saveat.all_steps if s <= n_steps]
     save_set = set(save_steps)
     report = _progress_printer() if progress is True else (progress or None)
+    check_energy = energy_tolerance > 0 and sim.track_energy
     times, frames = [], []
     t_start = _time.perf_counter()
-    compile_time = 0.0
     step0 = int(state.step)
-    current = 0
     compiled_lengths: set[int] = set()
-    steady_time, steady_steps = 0.0, 0
+    clock = dict(compile=0.0, steady=0.0, steady_steps=0, last_done=None)
 
-    def save(st):
-        due = saveat.fields_at(int(st.step) - step0)
-        frame = jax.device_get(compute_frame(sim, st, due, saveat.energies))
-        times.append(float(st.time))
+    def keep(frame, t):
+        times.append(t)
         if keep_frames:
             frames.append(frame)
         if on_frame is not None:
-            on_frame(float(st.time), frame)
-        return frame
+            on_frame(t, frame)
 
-    if save_steps and save_steps[0] == 0:
-        save(state)
-    targets = _chunk_ends(save_steps, n_steps, check_every)
-    for target in targets:
-        chunk = target - current
-        t0 = _time.perf_counter()
-        start, state = state, advance(sim, state, chunk)
-        bad = int(state.nonfinite_step)  # blocks until the chunk is done
-        if chunk in compiled_lengths:
-            steady_time += _time.perf_counter() - t0
-            steady_steps += chunk
-        else:  # this call compiled a new scan length
-            compile_time += _time.perf_counter() - t0
-            compiled_lengths.add(chunk)
+    def finish(job):
+        """Host side of a queued chunk: wait for it, check it, write its frame."""
+        bad = int(job["state"].nonfinite_step)  # waits for the chunk
+        done = _time.perf_counter()
+        if not job["compiled"] and clock["last_done"] is not None:
+            # Completion to completion: the chunk's device time (plus its frame's).
+            clock["steady"] += done - max(clock["last_done"], job["queued"])
+            clock["steady_steps"] += job["chunk"]
+        clock["last_done"] = done
+        target = job["target"]
         if bad >= 0:
-            bad = int(first_nonfinite_step(sim, start, chunk))  # the exact step
+            bad = int(first_nonfinite_step(sim, job["start"], job["chunk"]))  # the exact step
             raise SimulationError(
                 f"non-finite state at step {bad - step0} (t = {(bad - step0) * dt:.6g} s, "
                 f"dt = {dt:.4g} s). The time step is probably above the stability limit "
                 "(pdfrac_jax.stable_time_step), or the load is unphysically large."
             )
-        frame = save(state) if target in save_set else None
-        if energy_tolerance > 0 and sim.track_energy:
-            if frame is not None and "energies" in frame:  # reuse the frame's energies
-                residual, scale = (float(x) for x in _balance(frame["energies"]))
-            else:
-                residual, scale = (float(x) for x in _energy_check(sim, state))
+        frame = None
+        if job["frame"] is not None:
+            frame = jax.device_get(job["frame"])
+            keep(frame, float(job["state"].time))
+        balance = None
+        if frame is not None and "energies" in frame:  # the frame's energies serve the check
+            balance = _balance(frame["energies"])
+        elif job["check"] is not None:
+            balance = jax.device_get(job["check"])
+        if check_energy and balance is not None:
+            residual, scale = (float(x) for x in balance)
             if scale > 0 and abs(residual) > energy_tolerance * scale:
                 raise SimulationError(
                     f"energy balance broken at step {target} (t = {target * dt:.6g} s): "
@@ -238,9 +244,49 @@ def solve(
                     f"{energy_tolerance}). This is the signature of an unstable time step "
                     f"(dt = {dt:.4g} s); reduce dt or raise time.energy_tolerance."
                 )
-        current = target
         if report is not None:
-            report(current, n_steps, current * dt)
+            report(target, n_steps, target * dt)
+
+    if save_steps and save_steps[0] == 0:
+        first = _frame_async(sim, state, saveat.fields_at(0), saveat.energies)
+        keep(jax.device_get(first), float(state.time))
+    # Each chunk is queued (JAX's asynchronous dispatch) before the previous one's
+    # frame is fetched and written, so host work and compilation overlap the steps.
+    pending = None
+    current, last_check = 0, 0
+    for target in _chunk_ends(save_steps, n_steps, check_every):
+        chunk = target - current
+        t0 = _time.perf_counter()
+        start, state = state, advance_async(sim, state, chunk)
+        compiled = chunk not in compiled_lengths
+        if compiled:  # the call returned after compiling the new scan length
+            clock["compile"] += _time.perf_counter() - t0
+            compiled_lengths.add(chunk)
+        frame = None
+        if target in save_set:
+            frame = _frame_async(sim, state, saveat.fields_at(target), saveat.energies)
+        check = None
+        due = target - last_check >= check_every or target == n_steps
+        if check_energy and due and not (frame is not None and saveat.energies):
+            check = _energy_check_async(sim, state)
+        if check is not None or (frame is not None and saveat.energies):
+            last_check = target
+        job = dict(
+            start=start,
+            state=state,
+            target=target,
+            chunk=chunk,
+            frame=frame,
+            check=check,
+            compiled=compiled,
+            queued=_time.perf_counter(),
+        )
+        if pending is not None:
+            finish(pending)
+        pending = job
+        current = target
+    if pending is not None:
+        finish(pending)
     fields, field_times = {}, {}
     for name in saveat.all_fields:
         kept = [(t, f[name]) for t, f in zip(times, frames, strict=False) if name in f]
@@ -258,6 +304,8 @@ def solve(
         energies=energy,
         state=state,
         wall_time=_time.perf_counter() - t_start,
-        compile_time=compile_time,
-        ms_per_step=1e3 * steady_time / steady_steps if steady_steps else float("nan"),
+        compile_time=clock["compile"],
+        ms_per_step=(
+            1e3 * clock["steady"] / clock["steady_steps"] if clock["steady_steps"] else float("nan")
+        ),
     )

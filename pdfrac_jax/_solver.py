@@ -1,6 +1,9 @@
 """Velocity-Verlet time stepping of the bond-pair state, advanced by `lax.scan` under `jit`."""
 
+import functools
+
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 from jax import lax
 from jaxtyping import Array, Float, Int
@@ -161,6 +164,30 @@ def advance(sim: Simulation, state: State, n_steps: int) -> State:
 
 # The same with the old state's buffers given to the new one (no copy per call).
 advance_donated = eqx.filter_jit(_scan_steps, donate="all-except-first")
+
+
+def dispatch_jit(fun):
+    """`eqx.filter_jit` without the wait: returns as soon as the work is queued.
+
+    eqx.filter_jit blocks on every call until the result is ready (it waits on a
+    marker output to surface `eqx.error_if` messages). The runner instead queues the
+    next chunk before it writes the last frame, so host work overlaps the computation.
+    Array leaves of the arguments are traced; everything else is static.
+    """
+
+    @functools.partial(jax.jit, static_argnums=0)
+    def compiled(static, dynamic):
+        return fun(*eqx.combine(dynamic, static))
+
+    @functools.wraps(fun)
+    def call(*args):
+        dynamic, static = eqx.partition(args, eqx.is_array)
+        return compiled(static, dynamic)
+
+    return call
+
+
+advance_async = dispatch_jit(_scan_steps)
 
 
 @eqx.filter_jit

@@ -48,7 +48,7 @@ def test_cli_figures(tmp_path, capsys):
     toml = tmp_path / "s.toml"
     toml.write_text(pf.Scene.from_dict(d).to_toml())
     h5 = tmp_path / "s.h5"
-    assert main(["run", str(toml), "-o", str(h5), "-q"]) == 0
+    assert main(["run", str(toml), "-o", str(h5), "-q", "--compile-cache", "off"]) == 0
     assert main(["figures", str(h5), "-o", str(tmp_path / "f"), "--times", "10e-6,20e-6"]) == 0
     assert "wrote" in capsys.readouterr().out
     assert (tmp_path / "f" / "crack_path.png").exists()

@@ -135,7 +135,7 @@ def test_cli_run_and_info(tmp_path, capsys):
     toml = tmp_path / "tiny.toml"
     toml.write_text(_small(time__end=4e-6, output__every=2e-6).to_toml())
     out = tmp_path / "tiny.h5"
-    assert main(["run", str(toml), "-o", str(out), "-q"]) == 0
+    assert main(["run", str(toml), "-o", str(out), "-q", "--compile-cache", "off"]) == 0
     assert out.exists()
     assert main(["info", str(toml), "--no-timing"]) == 0
     printed = capsys.readouterr().out
@@ -144,6 +144,23 @@ def test_cli_run_and_info(tmp_path, capsys):
     bad.write_text(toml.read_text().replace("density", "densty"))
     assert main(["info", str(bad)]) == 2
     assert "Did you mean 'density'" in capsys.readouterr().err
+
+
+def test_cli_run_fills_the_compile_cache_and_reuses_it(tmp_path):
+    import subprocess
+    import sys
+
+    toml = tmp_path / "tiny.toml"
+    toml.write_text(_small(time__end=4e-6, output__every=2e-6).to_toml())
+    cache = tmp_path / "cache"
+    cmd = [sys.executable, "-m", "pdfrac_jax._cli", "run", str(toml), "-q"]
+    cmd += ["-o", str(tmp_path / "a.h5"), "--compile-cache", str(cache)]
+    subprocess.run(cmd, check=True, capture_output=True)
+    entries = sorted(p.name for p in cache.iterdir())
+    assert entries, "the first run wrote no compiled programs"
+    cmd[-3] = str(tmp_path / "b.h5")
+    subprocess.run(cmd, check=True, capture_output=True)
+    assert sorted(p.name for p in cache.iterdir()) == entries  # all loaded, none new
 
 
 def test_three_dimensional_scene_is_refused_with_the_way_forward():
