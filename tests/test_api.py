@@ -42,6 +42,29 @@ def test_external_work_of_a_constant_load_is_b_dot_displacement():
     assert float(st.external_work) == pytest.approx(expected, rel=1e-10)
 
 
+def test_advance_folds_the_per_node_energy_sums_that_step_leaves_pending():
+    lat = plate(16, 10)
+    field = np.zeros((2,) + lat.shape)
+    field[1, :, -2:] = 3e10  # strong enough to break bonds near the loaded rows
+    field[1, :, :2] = -3e10
+    sim = simulation(lat, glass_model(), loads=(pf.BodyForce(jnp.asarray(field)),))
+    st0 = pf.initial_state(sim)
+    by_steps = st0
+    for _ in range(60):
+        by_steps = pf.step(sim, by_steps)
+    folded = pf.advance(sim, st0, 60)
+    assert float(by_steps.external_work) == 0.0 and float(by_steps.damage_energy) == 0.0
+    assert float(jnp.abs(folded.pending_external_work).max()) == 0.0
+    assert float(jnp.abs(folded.pending_damage_energy).max()) == 0.0
+    assert float(folded.damage_energy) > 0.0  # bonds did break
+    e_steps, e_folded = pf.energies(sim, by_steps), pf.energies(sim, folded)
+    for key in ("external_work", "damage", "residual"):
+        assert float(e_steps[key]) == pytest.approx(float(e_folded[key]), rel=1e-9, abs=1e-12)
+    assert float(folded.external_work) == pytest.approx(
+        float(jnp.sum(by_steps.pending_external_work)), rel=1e-12
+    )
+
+
 def test_vmap_over_material_parameters():
     lat = plate(16, 10)
     model = glass_model(degradation=pf.Elastic())
