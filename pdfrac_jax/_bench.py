@@ -246,3 +246,57 @@ def bench_chunks(
             rows.append(dict(chunk=chunk, mode=name, ms_per_step=ms))
             out(f"  chunk {chunk:4d} {name:8s} {ms:6.2f} ms/step")
     return rows
+
+
+def bench_paper_run(repeats: int = 1, out=print) -> list[dict]:
+    """The built-in default scene (the paper's 0.3e9 plate, 1800 steps) end to end, cold.
+
+    Two variants: its default saves (u, damage, W, Z every 50 us, damage every 5 us) and
+    the paper's 19 frames only. Each run is in a fresh process (nothing compiled, no
+    persistent cache), timed as the solver's wall time (compile included) and as the
+    whole `pdfrac run` command (imports, scene, initial state, HDF5 writing).
+    """
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    import h5py
+
+    from ._job import load_scene
+    from ._scene import Scene
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        full = load_scene().to_dict()
+        frames_only = dict(full)
+        frames_only["output"] = {k: v for k, v in full["output"].items() if k != "extra"}
+        scenes = {"default saves": None, "19 frames only": os.path.join(tmp, "frames.toml")}
+        with open(scenes["19 frames only"], "w") as f:
+            f.write(Scene.from_dict(frames_only).to_toml())
+        out(f"paper run (default scene, cold, fresh process each, {repeats} run(s) each):")
+        for name, toml in scenes.items():
+            for _ in range(repeats):
+                h5 = os.path.join(tmp, "run.h5")
+                cmd = [sys.executable, "-m", "pdfrac_jax._cli", "run", "-q", "-o", h5]
+                cmd += ["--compile-cache", "off"] + ([toml] if toml else [])
+                t0 = time.perf_counter()
+                subprocess.run(cmd, check=True, capture_output=True)
+                command_s = time.perf_counter() - t0
+                with h5py.File(h5) as f:
+                    solve_s = float(f.attrs["wall_time_s"])
+                    compile_s = float(f.attrs["compile_time_s"])
+                    n_frames = int(f["time"].shape[0])
+                row = dict(
+                    variant=name,
+                    frames=n_frames,
+                    solve_s=solve_s,
+                    compile_s=compile_s,
+                    command_s=command_s,
+                )
+                rows.append(row)
+                out(
+                    f"  {name:15s} {n_frames:4d} frames: solver {solve_s:6.2f} s (step "
+                    f"compilation {compile_s:4.2f} s), whole command {command_s:6.2f} s"
+                )
+    return rows

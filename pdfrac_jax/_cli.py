@@ -96,10 +96,13 @@ def _cmd_calibrate(args) -> int:
 
 
 def _cmd_bench(args) -> int:
-    from ._bench import bench, bench_chunks
+    from ._bench import bench, bench_chunks, bench_paper_run
 
     if args.chunk_sweep:
         bench_chunks()
+        return 0
+    if args.paper_run:
+        bench_paper_run(repeats=args.repeats)
         return 0
     bench(
         grids=tuple(args.grids.split(",")),
@@ -154,6 +157,11 @@ def main(argv=None) -> int:
         "--chunk-sweep",
         action="store_true",
         help="instead: ms/step vs scan chunk length, with and without donation",
+    )
+    p.add_argument(
+        "--paper-run",
+        action="store_true",
+        help="instead: the default scene end to end, cold (--repeats runs of each variant)",
     )
     p.set_defaults(func=_cmd_bench)
     p = sub.add_parser("figures", help="the seed's section-9 figures and crack read-outs (PNG)")

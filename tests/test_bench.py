@@ -44,3 +44,14 @@ def test_chunk_sweep_rows():
     rows = bench_chunks(chunks=(5,), grid="30k", total_steps=10, repeats=1, out=lines.append)
     assert [r["mode"] for r in rows] == ["plain", "donated"]
     assert all(r["ms_per_step"] > 0 for r in rows) and len(lines) == 3
+
+
+@pytest.mark.slow
+def test_paper_run_rows():
+    from pdfrac_jax._bench import bench_paper_run
+
+    lines = []
+    rows = bench_paper_run(repeats=1, out=lines.append)
+    assert [r["frames"] for r in rows] == [181, 19]  # every 5 us; every 50 us
+    assert all(0 < r["compile_s"] < r["solve_s"] < r["command_s"] for r in rows)
+    assert len(lines) == 3
