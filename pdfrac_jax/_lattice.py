@@ -93,28 +93,39 @@ class Lattice(eqx.Module):
         return [o + (np.arange(n) + 0.5) * h for o, n in zip(self.origin, self.shape, strict=True)]
 
     # ---- shift machinery -------------------------------------------------------------
-    def pad(self, x: Array) -> Array:
-        """Zero halo of width `halo` around the trailing grid axes."""
-        widths = [(0, 0)] * (x.ndim - self.dim) + [(self.halo, self.halo)] * self.dim
-        return jnp.pad(x, widths)
+    # Node fields live on the grid; the stepper also works on the *extended domain*, the
+    # grid plus a zero halo of width `halo`, where every bond that ends on the grid starts
+    # (bond state there is False/zero). Windows index an array padded by `pad` (default
+    # `halo`) and cover the grid grown by `margin` on each side, shifted by `offset`.
+    def pad(self, x: Array, width: int | None = None, fill=0) -> Array:
+        """Halo of `width` (default `halo`) filled with `fill` around the trailing grid axes."""
+        width = self.halo if width is None else width
+        widths = [(0, 0)] * (x.ndim - self.dim) + [(width, width)] * self.dim
+        return jnp.pad(x, widths, constant_values=fill)
 
-    def _window(self, offset, lead: int):
-        p = self.halo
+    def window(self, offset, lead: int, pad: int | None = None, margin: int = 0) -> tuple:
+        start = (self.halo if pad is None else pad) - margin
         return (slice(None),) * lead + tuple(
-            slice(p + o, p + o + n) for o, n in zip(offset, self.shape, strict=True)
+            slice(start + o, start + o + n + 2 * margin)
+            for o, n in zip(offset, self.shape, strict=True)
         )
 
     def neighbour(self, padded: Array, k: int) -> Array:
         """Values at i + offsets[k] from a padded node field (zero outside the grid)."""
-        return padded[self._window(self.offsets[k], padded.ndim - self.dim)]
+        return padded[self.window(self.offsets[k], padded.ndim - self.dim)]
+
+    def interior(self, extended: Array) -> Array:
+        """The grid part of an array on the extended domain."""
+        return extended[self.window((0,) * self.dim, extended.ndim - self.dim)]
 
     def incoming(self, bond_values: Array, k: int, fill: float = 0.0) -> Array:
         """At each node j, the value of bond k that ends there: bond_values[..., j - offsets[k]]
-        (`fill` where j - offsets[k] is off the grid). Read from a padded copy: no scatter."""
+        (`fill` where j - offsets[k] is off the grid). `bond_values` on the grid are read
+        from a padded copy; on the extended domain by a slice. No scatter either way."""
         lead = bond_values.ndim - self.dim
-        widths = [(0, 0)] * lead + [(self.halo, self.halo)] * self.dim
-        padded = jnp.pad(bond_values, widths, constant_values=fill)
-        return padded[self._window(tuple(-c for c in self.offsets[k]), lead)]
+        extended = bond_values.shape[lead:] != self.shape
+        padded = bond_values if extended else self.pad(bond_values, fill=fill)
+        return padded[self.window(tuple(-c for c in self.offsets[k]), lead)]
 
     def to_nodes(self, bond_values, reverse_values=None, reduce: str = "add") -> Array:
         """Collect half-bond values at both end nodes.

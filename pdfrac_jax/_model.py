@@ -45,15 +45,26 @@ def kernel(model: Model, lattice: Lattice) -> Float[Array, " bonds"]:
     return model.influence(L / eps) / (eps * ball_volume(d) * eps**d)
 
 
-def bond_r(lattice: Lattice, u: Float[Array, "dim *grid"]) -> list[Float[Array, "*grid"]]:
-    """r = sqrt(L) S for every half bond (a list over offsets)."""
-    padded = lattice.pad(u)
+def bond_r(
+    lattice: Lattice, u: Float[Array, "dim *grid"], extended: bool = False
+) -> list[Float[Array, "*grid"]]:
+    """r = sqrt(L) S for every half bond (a list over offsets).
+
+    extended=True: on the extended domain (the grid plus a halo of width lattice.halo,
+    where u = 0), from one copy of u padded by twice the halo; `force_density` then
+    reads every reverse bond by a slice instead of padding each bond array.
+    """
+    p = lattice.halo
+    pad, margin = (2 * p, p) if extended else (p, 0)
+    padded = lattice.pad(u, pad)
+    lead = u.ndim - lattice.dim
+    base = padded[lattice.window((0,) * lattice.dim, lead, pad, margin)] if extended else u
     # One reciprocal per offset, then a multiply per bond (not a division per bond).
     inv_sqrt_L = lax.rsqrt(lattice.bond_lengths())
     e = lattice.unit_vectors
     out = []
-    for k in range(len(lattice.offsets)):
-        du = lattice.neighbour(padded, k) - u
+    for k, offset in enumerate(lattice.offsets):
+        du = padded[lattice.window(offset, lead, pad, margin)] - base
         stretch = sum(float(e[k, c]) * du[c] for c in range(lattice.dim))
         out.append(stretch * inv_sqrt_L[k])
     return out
@@ -75,6 +86,8 @@ def force_density(
 ) -> Float[Array, "dim *grid"]:
     """Internal force per unit volume (N/m^3): sum_y f(y, x) V_y, for given r and gamma.
 
+    r, gamma (and dg) on the grid, or all on the extended domain (`bond_r(...,
+    extended=True)`, gamma zero in the halo): the stepper's layout, ~25% faster.
     dg: g'(r) per offset when the caller already has it (the stepper shares the work of
     g and g' for the energy sums).
     """
@@ -85,12 +98,14 @@ def force_density(
         slope = model.potential.dg(r[k]) if dg is None else dg[k]
         mags.append(coef[k] * gamma[k] * slope)
     # The bond k at i pushes i by +e_k mag and i + o_k by -e_k mag. Each node gathers
-    # its reverse share from a padded copy of mag (no scatter), one component at a time
+    # its reverse share by a shifted read of mag (no scatter), one component at a time
     # (a stacked [d, *grid] force per bond makes XLA redo the bond's work per component).
+    extended = mags[0].shape != lattice.shape
+    own = [lattice.interior(m) if extended else m for m in mags]
     incoming = [lattice.incoming(mags[k], k) for k in range(len(mags))]
     return jnp.stack(
         [
-            sum(float(e[k, c]) * (mags[k] - incoming[k]) for k in range(len(mags)))
+            sum(float(e[k, c]) * (own[k] - incoming[k]) for k in range(len(mags)))
             for c in range(lattice.dim)
         ]
     )

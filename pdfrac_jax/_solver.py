@@ -53,7 +53,11 @@ def step(sim: Simulation, state: State) -> State:
     v_half = state.v + 0.5 * dt * state.a
     du = dt * v_half
     u = state.u + du
-    r = bond_r(lattice, u)
+    # Bonds on the extended domain (grid + halo, no bonds in the halo): the force then
+    # reads reverse bonds by slicing (25% faster than padding each bond array).
+    r = bond_r(lattice, u, extended=True)
+    intact_ext = lattice.pad(state.intact, fill=False)
+    history_ext = None if state.history is None else lattice.pad(state.history)
     intact_k, history_k, gamma_new, slopes = [], [], [], []
     # Energy released by degradation, per node (each half bond at its first node): the
     # step reduces nothing; `advance` sums the pending arrays once per call (a reduction
@@ -61,18 +65,18 @@ def step(sim: Simulation, state: State) -> State:
     released = jnp.zeros(lattice.shape, u.dtype)
     w = pair_energy_weight(model, lattice)
     for k in range(n_off):
-        hist_old = None if state.history is None else state.history[k]
-        ok, hist = law.update(state.intact[k], hist_old, r[k], r_c, dt)
+        hist_old = None if history_ext is None else history_ext[k]
+        ok, hist = law.update(intact_ext[k], hist_old, r[k], r_c, dt)
         gam = law.gamma(ok, hist, r_c).astype(u.dtype)
         if sim.track_energy:
             energy, slope = model.potential.g_and_dg(r[k])
-            gam_old = law.gamma(state.intact[k], hist_old, r_c).astype(u.dtype)
-            released = released + w[k] * (gam_old - gam) * energy
+            gam_old = law.gamma(intact_ext[k], hist_old, r_c).astype(u.dtype)
+            released = released + lattice.interior(w[k] * (gam_old - gam) * energy)
         else:
             slope = model.potential.dg(r[k])
         slopes.append(slope)
-        intact_k.append(ok)
-        history_k.append(hist)
+        intact_k.append(lattice.interior(ok))
+        history_k.append(None if hist is None else lattice.interior(hist))
         gamma_new.append(gam)
     t_new = state.time + dt
     b_new = body_force(sim.loads, t_new, u)
