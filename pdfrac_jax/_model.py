@@ -87,7 +87,8 @@ def force_density(
     """Internal force per unit volume (N/m^3): sum_y f(y, x) V_y, for given r and gamma.
 
     r, gamma (and dg) on the grid, or all on the extended domain (`bond_r(...,
-    extended=True)`, gamma zero in the halo): the stepper's layout, ~25% faster.
+    extended=True)`, gamma zero in the halo): the stepper's layout (3.55 vs 4.63 ms per
+    float32 step on the paper grid).
     dg: g'(r) per offset when the caller already has it (the stepper shares the work of
     g and g' for the energy sums).
     """

@@ -44,6 +44,8 @@ def step(sim: Simulation, state: State) -> State:
     a' = (f(u', gamma') + b(t + dt)) / rho;  v' = v_half + dt/2 a'.
     Energy removed by degradation in the step: sum 2 rho_eps V^2 (gamma - gamma') g(r(u')).
     External work: V sum (b(t) + b(t + dt))/2 . (u' - u), exact for piecewise-constant b.
+    Both are added per node into the state's pending arrays (`advance` folds them into the
+    totals); the step itself reduces nothing and does not check finiteness (`fold` does).
     """
     model, lattice, dt = sim.model, sim.lattice, sim.dt
     law = model.degradation
@@ -54,7 +56,7 @@ def step(sim: Simulation, state: State) -> State:
     du = dt * v_half
     u = state.u + du
     # Bonds on the extended domain (grid + halo, no bonds in the halo): the force then
-    # reads reverse bonds by slicing (25% faster than padding each bond array).
+    # reads reverse bonds by slicing instead of padding each bond array (-23% per step).
     r = bond_r(lattice, u, extended=True)
     intact_ext = lattice.pad(state.intact, fill=False)
     history_ext = None if state.history is None else lattice.pad(state.history)
@@ -300,7 +302,10 @@ def _initial_state(sim: Simulation, u, v) -> State:
 
 
 def check_finite(state: State) -> State:
-    """Inside jit: raise (via `eqx.error_if`) if the state has become non-finite."""
+    """Inside jit: raise (via `eqx.error_if`) if the state has become non-finite.
+
+    It reads `nonfinite_step`, which `advance` sets at the end of each call (`fold`).
+    """
     return eqx.error_if(
         state,
         state.nonfinite_step >= 0,

@@ -125,3 +125,23 @@ def test_momentum_is_conserved_by_the_stepper():
     st = pf.advance(sim, st, 200)
     p1 = np.asarray(jnp.sum(st.v, axis=(1, 2)))
     np.testing.assert_allclose(p1, p0, atol=1e-9 * np.abs(np.asarray(st.v)).sum())
+
+
+def test_extended_domain_force_equals_the_grid_force():
+    """The stepper's layout (bonds on grid + halo) gives the grid layout's force to
+    rounding, on a holed, pre-cracked plate with degraded and broken bonds."""
+    lat = _holed_plate()
+    model = glass_model(degradation=pf.MaxStrainDegradation())
+    u = random_field(lat, 2e-5, seed=7)
+    r = pf.bond_r(lat, u)
+    history = jnp.stack(r) * 1.5  # some bonds degraded, some broken
+    intact = lat.intact0 & (history < 3 * model.potential.critical_r)
+    grid = pf.force_density(model, lat, r, bond_gamma(model, lat, intact, history))
+    r_ext = pf.bond_r(lat, u, extended=True)
+    assert r_ext[0].shape == tuple(n + 2 * lat.halo for n in lat.shape)
+    np.testing.assert_allclose(np.asarray(lat.interior(jnp.stack(r_ext))), np.stack(r), rtol=1e-13)
+    gamma_ext = bond_gamma(model, lat, lat.pad(intact, fill=False), lat.pad(history))
+    ext = pf.force_density(model, lat, r_ext, gamma_ext)
+    scale = float(jnp.max(jnp.abs(grid)))
+    assert scale > 0
+    np.testing.assert_allclose(np.asarray(ext), np.asarray(grid), rtol=0, atol=1e-12 * scale)
