@@ -208,7 +208,44 @@ def bench(
                 f"{row['frame_ms']:>9.2f} {row['numpy_ms']:>9.1f} {row['speedup']:>8.1f} "
                 f"{df:>13.2e} {rss:>12.0f}"
             )
+    if {"float32", "float64"} <= set(precisions):
+        out("float64 / float32, both steps timed in alternation (robust to a noisy machine):")
+        for name in grids:
+            ratio = precision_ratio(name, steps, rounds=3 * repeats)
+            out(
+                f"{name:>6}  median per-round ratio {ratio['ratio']:.2f}  (medians "
+                f"{ratio['float32_ms']:.2f} / {ratio['float64_ms']:.2f} ms/step)"
+            )
     return rows
+
+
+def precision_ratio(grid: str, steps: int = 50, rounds: int = 15) -> dict:
+    """float64 / float32 time per step, the two compiled steps run in alternation.
+
+    On a shared machine the load changes between two separate timings; alternating
+    50-step chunks of both precisions, `rounds` times, and taking the median of the
+    per-round ratios keeps the comparison fair.
+    """
+    from ._solver import advance, initial_state
+
+    states = {}
+    for precision in ("float32", "float64"):
+        sim, _ = _scene(*GRIDS[grid], precision).build()
+        states[precision] = (sim, jax.block_until_ready(advance(sim, initial_state(sim), steps)))
+    times = {precision: [] for precision in states}
+    for _ in range(rounds):
+        for precision, (sim, state) in states.items():
+            t0 = time.perf_counter()
+            state = jax.block_until_ready(advance(sim, state, steps))
+            times[precision].append((time.perf_counter() - t0) / steps)
+            states[precision] = (sim, state)
+    ratios = np.asarray(times["float64"]) / np.asarray(times["float32"])
+    return dict(
+        grid=grid,
+        ratio=float(np.median(ratios)),
+        float32_ms=1e3 * float(np.median(times["float32"])),
+        float64_ms=1e3 * float(np.median(times["float64"])),
+    )
 
 
 def bench_chunks(

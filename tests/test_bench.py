@@ -55,3 +55,10 @@ def test_paper_run_rows():
     assert [r["frames"] for r in rows] == [181, 19]  # every 5 us; every 50 us
     assert all(0 < r["compile_s"] < r["solve_s"] < r["command_s"] for r in rows)
     assert len(lines) == 3
+
+
+def test_precision_ratio():
+    from pdfrac_jax._bench import precision_ratio
+
+    r = precision_ratio("30k", steps=3, rounds=2)
+    assert r["float32_ms"] > 0 and r["float64_ms"] > 0 and r["ratio"] > 0.5
