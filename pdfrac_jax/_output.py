@@ -30,7 +30,12 @@ def _to_file_layout(name: str, value: np.ndarray) -> np.ndarray:
 
 
 class H5Writer:
-    """Appends frames to an HDF5 file as they come, flushing each one."""
+    """Appends frames to an HDF5 file as they come.
+
+    Field values are written frame by frame; the small series (/time, the fields' times,
+    the energies) are queued and written with the XDMF sidecar, at most every 10 s and at
+    close: per frame they were ~15 h5py calls, most of a damage frame's 3 ms of writing.
+    """
 
     def __init__(
         self,
@@ -71,7 +76,28 @@ class H5Writer:
         f.create_group("energies")
         self.n_frames = 0
         self._xdmf_written = -np.inf
+        self._series: dict[str, tuple[list, str]] = {}  # path -> (values not yet written, units)
         f.flush()
+
+    def _queue(self, path: str, value, units: str) -> None:
+        self._series.setdefault(path, ([], units))[0].append(value)
+
+    def _write_series(self) -> None:
+        for path, (values, units) in self._series.items():
+            if not values:
+                continue
+            data = np.asarray(values)
+            if path not in self.file:
+                ds = self.file.create_dataset(
+                    path, shape=(0,), maxshape=(None,), dtype=data.dtype, chunks=(256,)
+                )
+                ds.attrs["units"] = units
+            ds = self.file[path]
+            n = ds.shape[0]
+            ds.resize(n + len(data), axis=0)
+            ds[n:] = data
+            values.clear()
+        self.file.flush()
 
     @staticmethod
     def _append(group, name, value, units, compress=False):
@@ -82,7 +108,7 @@ class H5Writer:
                 shape=(0,) + value.shape,
                 maxshape=(None,) + value.shape,
                 dtype=value.dtype,
-                chunks=(1,) + value.shape if value.shape else (64,),
+                chunks=(1,) + value.shape,
                 **(dict(compression="gzip", compression_opts=1, shuffle=True) if compress else {}),
             )
             ds.attrs["units"] = units
@@ -92,15 +118,13 @@ class H5Writer:
         ds[n] = value
 
     def write_frame(self, t: float, frame: dict) -> None:
-        f = self.file
-        f["time"].resize(self.n_frames + 1, axis=0)
-        f["time"][self.n_frames] = t
+        self._queue("time", t, "s")
         for name, value in frame.items():
             if name == "energies":
                 for key in ENERGY_NAMES:
-                    self._append(f["energies"], key, value[key], "J/m")
+                    self._queue(f"energies/{key}", value[key], "J/m")
             else:
-                group = f["fields"].require_group(name)
+                group = self.file["fields"].require_group(name)
                 # Damage is mostly exact zeros and compresses many times; float fields (u, W, Z)
                 # hardly compress, and gzip would cost ~10 ms each per frame on the paper's grid.
                 self._append(
@@ -110,15 +134,16 @@ class H5Writer:
                     FIELD_UNITS[name],
                     compress=name == "damage",
                 )
-                self._append(group, "time", t, "s")
+                self._queue(f"fields/{name}/time", t, "s")
         self.n_frames += 1
-        f.flush()
         # The XDMF sidecar is rewritten whole: keep that off the per-frame path.
         if time.monotonic() - self._xdmf_written > 10.0:
             self.write_xdmf()
 
     def write_xdmf(self) -> None:
-        """Sidecar `<file stem>.xdmf` describing every frame on a 2D co-rectilinear mesh."""
+        """Sidecar `<file stem>.xdmf` describing every frame on a 2D co-rectilinear mesh
+        (after writing the queued series, so file and sidecar agree)."""
+        self._write_series()
         nx, ny = self.lattice.shape
         h = float(self.lattice.spacing)
         x0, y0 = (o + 0.5 * h for o in self.lattice.origin)
