@@ -75,14 +75,17 @@ def run_scene(
             progress=progress,
             keep_frames=writer is None,
         )
+        if writer is not None:
+            writer.close(
+                attrs=dict(
+                    wall_time_s=solution.wall_time,
+                    compile_time_s=solution.compile_time,
+                    n_steps=info["n_steps"],
+                )
+            )
     finally:
         if writer is not None:
-            writer.close()
-    if writer is not None:
-        with __import__("h5py").File(output, "a") as f:
-            f.attrs["wall_time_s"] = solution.wall_time
-            f.attrs["compile_time_s"] = solution.compile_time
-            f.attrs["n_steps"] = info["n_steps"]
+            writer.close()  # no-op once closed; closes the file if solve raised
     return solution
 
 

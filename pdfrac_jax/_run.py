@@ -17,7 +17,7 @@ from ._model import (
 )
 from ._solver import (
     Simulation,
-    advance_async,
+    advance,
     dispatch_jit,
     energies,
     first_nonfinite_step,
@@ -100,8 +100,7 @@ def _frame(sim: Simulation, state: State, fields: tuple[str, ...], with_energies
     return out
 
 
-compute_frame = eqx.filter_jit(_frame)
-_frame_async = dispatch_jit(_frame)
+compute_frame = dispatch_jit(_frame)
 
 
 def _balance(e: dict):
@@ -248,7 +247,7 @@ def solve(
             report(target, n_steps, target * dt)
 
     if save_steps and save_steps[0] == 0:
-        first = _frame_async(sim, state, saveat.fields_at(0), saveat.energies)
+        first = compute_frame(sim, state, saveat.fields_at(0), saveat.energies)
         keep(jax.device_get(first), float(state.time))
     # Each chunk is queued (JAX's asynchronous dispatch) before the previous one's
     # frame is fetched and written, so host work and compilation overlap the steps.
@@ -257,19 +256,20 @@ def solve(
     for target in _chunk_ends(save_steps, n_steps, check_every):
         chunk = target - current
         t0 = _time.perf_counter()
-        start, state = state, advance_async(sim, state, chunk)
+        start, state = state, advance(sim, state, chunk)
         compiled = chunk not in compiled_lengths
         if compiled:  # the call returned after compiling the new scan length
             clock["compile"] += _time.perf_counter() - t0
             compiled_lengths.add(chunk)
         frame = None
         if target in save_set:
-            frame = _frame_async(sim, state, saveat.fields_at(target), saveat.energies)
+            frame = compute_frame(sim, state, saveat.fields_at(target), saveat.energies)
+        frame_checks = frame is not None and saveat.energies  # its energies serve the check
         check = None
         due = target - last_check >= check_every or target == n_steps
-        if check_energy and due and not (frame is not None and saveat.energies):
+        if check_energy and due and not frame_checks:
             check = _energy_check_async(sim, state)
-        if check is not None or (frame is not None and saveat.energies):
+        if check is not None or frame_checks:
             last_check = target
         job = dict(
             start=start,

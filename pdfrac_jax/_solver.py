@@ -124,6 +124,11 @@ def step(sim: Simulation, state: State) -> State:
     )
 
 
+def _is_finite(state: State):
+    # One reduction per field: a NaN or inf anywhere makes the sum non-finite.
+    return jnp.isfinite(jnp.sum(state.u)) & jnp.isfinite(jnp.sum(state.v))
+
+
 def fold(state: State) -> State:
     """Sum the pending per-node energy contributions into the totals and check finiteness.
 
@@ -131,9 +136,8 @@ def fold(state: State) -> State:
     its sum non-finite (and, once there, stays: u' = u + dt v_half); the step at which
     it was found is recorded in nonfinite_step.
     """
-    finite = jnp.isfinite(jnp.sum(state.u)) & jnp.isfinite(jnp.sum(state.v))
     nonfinite_step = jnp.where(
-        (state.nonfinite_step < 0) & ~finite, state.step, state.nonfinite_step
+        (state.nonfinite_step < 0) & ~_is_finite(state), state.step, state.nonfinite_step
     )
     return eqx.tree_at(
         lambda s: (
@@ -155,17 +159,17 @@ def fold(state: State) -> State:
 
 
 def _scan_steps(sim: Simulation, state: State, n_steps: int) -> State:
+    """`n_steps` (static) velocity-Verlet steps by `lax.scan`, jit-compiled, then `fold`.
+
+    Returns as soon as the work is queued (JAX's asynchronous dispatch); reading a value
+    of the result, or `jax.block_until_ready`, waits for it.
+    """
+
     def body(s, _):
         return step(sim, s), None
 
     out, _ = lax.scan(body, state, None, length=n_steps)
     return fold(out)
-
-
-@eqx.filter_jit
-def advance(sim: Simulation, state: State, n_steps: int) -> State:
-    """`n_steps` (static) velocity-Verlet steps by `lax.scan`, jit-compiled, then `fold`."""
-    return _scan_steps(sim, state, n_steps)
 
 
 # The same with the old state's buffers given to the new one (no copy per call).
@@ -193,7 +197,7 @@ def dispatch_jit(fun):
     return call
 
 
-advance_async = dispatch_jit(_scan_steps)
+advance = dispatch_jit(_scan_steps)
 
 
 @eqx.filter_jit
@@ -205,8 +209,7 @@ def first_nonfinite_step(sim: Simulation, state: State, n_steps: int) -> Int[Arr
     def body(carry, _):
         s, first = carry
         s = step(sim, s)
-        bad = ~(jnp.isfinite(jnp.sum(s.u)) & jnp.isfinite(jnp.sum(s.v)))
-        first = jnp.where((first < 0) & bad, s.step, first)
+        first = jnp.where((first < 0) & ~_is_finite(s), s.step, first)
         return (s, first), None
 
     (_, first), _ = lax.scan(body, (state, jnp.asarray(-1, jnp.int32)), None, length=n_steps)
