@@ -17,6 +17,7 @@ import jax.numpy as jnp
 
 from ._errors import SceneError
 from ._influence import AbstractInfluence
+from ._jit import dispatch_jit
 from ._lattice import ball_volume
 
 BOND_BASED_POISSON = {2: 1.0 / 3.0, 3: 0.25}
@@ -40,6 +41,8 @@ def check_poisson(poisson_ratio: float | None, dim: int, tolerance: float = 0.02
         )
 
 
+# One small program instead of an eager op (and its compilation) per arithmetic step.
+@dispatch_jit(light=True)
 def bond_stiffness_for(
     shear_modulus, influence: AbstractInfluence, dim: int, convention: str = "standard"
 ):
@@ -52,17 +55,20 @@ def bond_stiffness_for(
     return factor * jnp.asarray(shear_modulus) / influence.moment(dim)
 
 
+@dispatch_jit(light=True)
 def bond_energy_for(fracture_energy, influence: AbstractInfluence, dim: int):
     """C^+ (J/m^2) that gives Gc (J/m^2): Gc = C^+ (2 omega_{d-1} / omega_d) M_d."""
     geometric = 2.0 * ball_volume(dim - 1) / ball_volume(dim)
     return jnp.asarray(fracture_energy) / (geometric * influence.moment(dim))
 
 
+@dispatch_jit(light=True)
 def continuum_shear_modulus(curvature, influence: AbstractInfluence, dim: int):
     """Standard-convention mu = lambda (Pa) of the continuum model with g''(0) = curvature."""
     return jnp.asarray(curvature) * influence.moment(dim) / {2: 4.0, 3: 5.0}[dim]
 
 
+@dispatch_jit(light=True)
 def continuum_fracture_energy(C_plus, influence: AbstractInfluence, dim: int):
     """Gc (J/m^2) of the continuum model with asymptote C^+."""
     return (

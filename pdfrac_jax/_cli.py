@@ -24,7 +24,7 @@ def _default_compile_cache() -> str:
 
 def _enable_compile_cache(path: str) -> None:
     # JAX's persistent cache: a rerun of a scene of the same size and precision loads its
-    # compiled steps and frames (~3-4 s on the paper grid) instead of compiling them.
+    # compiled steps and frames (~2.5 s on the paper grid) instead of compiling them.
     if path and path != "off":
         jax.config.update("jax_compilation_cache_dir", path)
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)

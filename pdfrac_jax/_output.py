@@ -25,8 +25,12 @@ from ._run import ENERGY_NAMES, FIELD_UNITS
 def _to_file_layout(name: str, value: np.ndarray) -> np.ndarray:
     value = np.asarray(value)
     if name in ("u", "v"):  # [d, nx, ny] -> [ny, nx, d]
-        return np.moveaxis(value, 0, -1).swapaxes(0, 1)
-    return value.swapaxes(0, 1)
+        value = np.moveaxis(value, 0, -1).swapaxes(0, 1)
+    else:
+        value = value.swapaxes(0, 1)
+    # A contiguous copy first: h5py writes a transposed view 5x slower (0.83 vs 0.16 ms
+    # for one paper-grid damage frame).
+    return np.ascontiguousarray(value)
 
 
 class H5Writer:

@@ -9,19 +9,14 @@ import jax
 import numpy as np
 
 from ._errors import SimulationError
+from ._jit import dispatch_jit
 from ._model import (
     failure_and_process_zone,
     node_damage,
     strain_concentration,
     strain_energy_density,
 )
-from ._solver import (
-    Simulation,
-    advance,
-    dispatch_jit,
-    energies,
-    first_nonfinite_step,
-)
+from ._solver import Simulation, advance, energies, first_nonfinite_step
 from ._state import State
 
 FIELD_UNITS = {"u": "m", "v": "m/s", "damage": "1", "W": "J/m^3", "Z": "1"}
@@ -100,7 +95,7 @@ def _frame(sim: Simulation, state: State, fields: tuple[str, ...], with_energies
     return out
 
 
-compute_frame = dispatch_jit(_frame)
+compute_frame = dispatch_jit(_frame, light=True)
 
 
 def _balance(e: dict):
@@ -108,7 +103,7 @@ def _balance(e: dict):
     return e["residual"], e["kinetic"] + e["elastic"] + e["damage"] + abs(e["external_work"])
 
 
-_energy_check_async = dispatch_jit(lambda sim, state: _balance(energies(sim, state)))
+_energy_check_async = dispatch_jit(light=True)(lambda sim, state: _balance(energies(sim, state)))
 
 
 class Solution(eqx.Module):

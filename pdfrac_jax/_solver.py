@@ -1,13 +1,13 @@
 """Velocity-Verlet time stepping of the bond-pair state, advanced by `lax.scan` under `jit`."""
 
-import functools
-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import lax
 from jaxtyping import Array, Float, Int
 
+from ._jit import dispatch_jit
 from ._lattice import Lattice
 from ._loads import BodyForce, body_force
 from ._model import (
@@ -176,31 +176,10 @@ def _scan_steps(sim: Simulation, state: State, n_steps: int) -> State:
 advance_donated = eqx.filter_jit(_scan_steps, donate="all-except-first")
 
 
-def dispatch_jit(fun):
-    """`eqx.filter_jit` without the wait: returns as soon as the work is queued.
-
-    eqx.filter_jit blocks on every call until the result is ready (it waits on a
-    marker output to surface `eqx.error_if` messages). The runner instead queues the
-    next chunk before it writes the last frame, so host work overlaps the computation.
-    Array leaves of the arguments are traced; everything else is static.
-    """
-
-    @functools.partial(jax.jit, static_argnums=0)
-    def compiled(static, dynamic):
-        return fun(*eqx.combine(dynamic, static))
-
-    @functools.wraps(fun)
-    def call(*args):
-        dynamic, static = eqx.partition(args, eqx.is_array)
-        return compiled(static, dynamic)
-
-    return call
-
-
 advance = dispatch_jit(_scan_steps)
 
 
-@eqx.filter_jit
+@dispatch_jit(light=True)
 def first_nonfinite_step(sim: Simulation, state: State, n_steps: int) -> Int[Array, ""]:
     """Re-run n_steps from `state`, checking every step: the first step (as state.step
     counts) whose u or v is not finite, or -1. `solve` calls it only after `advance`
@@ -239,6 +218,16 @@ def energies(sim: Simulation, state: State) -> dict[str, Float[Array, ""]]:
     )
 
 
+def _initial_field(x, shape, dtype):
+    # Host input stays on the host (NumPy converts it): an eager jnp op would compile a
+    # program of its own. JAX arrays and tracers (initial_state under vmap) stay in JAX.
+    if x is None:
+        return np.zeros(shape, dtype)
+    if isinstance(x, jax.Array):
+        return jnp.asarray(x, dtype)
+    return np.asarray(x, dtype)
+
+
 def initial_state(
     sim: Simulation,
     displacement: Float[Array, "dim *grid"] | None = None,
@@ -252,8 +241,7 @@ def initial_state(
     lattice = sim.lattice
     dtype = lattice.spacing.dtype
     shape = (lattice.dim,) + lattice.shape
-    u = jnp.zeros(shape, dtype) if displacement is None else jnp.asarray(displacement, dtype)
-    v = jnp.zeros(shape, dtype) if velocity is None else jnp.asarray(velocity, dtype)
+    u, v = (_initial_field(x, shape, dtype) for x in (displacement, velocity))
     if u.shape != shape or v.shape != shape:
         raise ValueError(
             f"initial displacement/velocity must have shape {shape} (components first), "
@@ -262,7 +250,7 @@ def initial_state(
     return _initial_state(sim, u, v)
 
 
-@eqx.filter_jit
+@dispatch_jit(light=True)
 def _initial_state(sim: Simulation, u, v) -> State:
     lattice, model = sim.lattice, sim.model
     dtype = lattice.spacing.dtype

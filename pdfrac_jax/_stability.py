@@ -8,10 +8,10 @@ Free boundaries and broken bonds only remove positive terms, so the bulk symbol 
 every finite body; softening (g'' < g''(0) past r = 0) only lowers stiffness.
 """
 
-import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from ._jit import dispatch_jit
 from ._lattice import Lattice
 from ._model import Model, kernel
 
@@ -58,7 +58,7 @@ def max_frequency(model: Model, lattice: Lattice, samples: int | None = None):
     return jnp.sqrt(jnp.max(eig))
 
 
-@eqx.filter_jit
+@dispatch_jit(light=True)
 def stable_time_step(model: Model, lattice: Lattice, samples: int | None = None):
     """Exact stability limit of velocity Verlet for the linearised lattice, 2 / omega_max (s)."""
     return 2.0 / max_frequency(model, lattice, samples)

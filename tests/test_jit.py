@@ -1,0 +1,54 @@
+"""The solver's jit wrapper: light compile options change nothing but compile time."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from helpers import glass_model, plate, simulation
+
+import pdfrac_jax as pf
+from pdfrac_jax._jit import _LIGHT_OPTIONS, dispatch_jit
+from pdfrac_jax._run import _frame
+
+FIELDS = ("u", "v", "damage", "W", "Z")
+
+
+def _broken_state(dtype):
+    lat = plate(40, 24, precracks=(pf.Segment((0.0, 0.024), (0.03, 0.024)),), dtype=dtype)
+    sim = simulation(lat, glass_model(dtype=dtype))
+    x, y = np.meshgrid(*lat.coordinates(), indexing="ij")
+    u0 = 4e-4 * np.stack([np.sin(70 * x + 20 * y), np.cos(55 * y) * x / x.max()])
+    state = pf.advance(sim, pf.initial_state(sim, u0), 20)
+    assert 0 < int(np.sum(~np.asarray(state.intact) & np.asarray(lat.intact0)))  # bonds broke
+    return sim, state
+
+
+@pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
+def test_light_frame_program_equals_the_default_one(dtype):
+    if jax.default_backend() not in _LIGHT_OPTIONS:
+        pytest.skip("no light options for this backend")
+    sim, state = _broken_state(dtype)
+    light = jax.device_get(dispatch_jit(_frame, light=True)(sim, state, FIELDS, True))
+    plain = jax.device_get(dispatch_jit(_frame)(sim, state, FIELDS, True))
+    leaves = jax.tree_util.tree_leaves
+    for a, b in zip(leaves(light), leaves(plain), strict=True):
+        np.testing.assert_allclose(a, b, rtol=4 * np.finfo(dtype).eps, atol=0)
+
+
+def test_light_programs_inline_under_transformations():
+    # Compiler options are refused on a nested jit; the wrapper must fall back to the
+    # plain variant under jit, grad and vmap, even when no argument is traced.
+    lat = plate(10, 8)
+    model = glass_model()
+    top = float(pf.stable_time_step(model, lat))
+    assert float(jax.jit(lambda: pf.stable_time_step(model, lat))()) == pytest.approx(top)
+
+    def limit(scale):
+        m = pf.Model(
+            potential=model.potential, density=model.density * scale, influence=model.influence
+        )
+        return pf.stable_time_step(m, lat)
+
+    # dt ~ sqrt(density): d log dt / d log scale = 1/2.
+    assert float(jax.grad(limit)(1.0)) == pytest.approx(0.5 * top, rel=1e-6)
+    assert np.allclose(jax.vmap(limit)(jnp.ones(3)), top)
