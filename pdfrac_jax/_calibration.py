@@ -13,6 +13,8 @@ Fracture energy (both conventions): Gc = C^+ (2 omega_{d-1} / omega_d) M_d.
 Bond-based 2D models have nu = 1/3 (plane stress, lambda_2D = mu), 3D ones nu = 1/4.
 """
 
+import functools
+
 import jax.numpy as jnp
 
 from ._errors import SceneError
@@ -41,8 +43,20 @@ def check_poisson(poisson_ratio: float | None, dim: int, tolerance: float = 0.02
         )
 
 
-# One small program instead of an eager op (and its compilation) per arithmetic step.
-@dispatch_jit(light=True)
+def _formula(fun):
+    """A closed-form formula as one small light program: eager arithmetic compiled a
+    program per operation. The value goes in as an array (a Python number would be a
+    static argument), so every new value reuses the program."""
+    program = dispatch_jit(fun, light=True)
+
+    @functools.wraps(fun)
+    def call(value, *args, **kwargs):
+        return program(jnp.asarray(value), *args, **kwargs)
+
+    return call
+
+
+@_formula
 def bond_stiffness_for(
     shear_modulus, influence: AbstractInfluence, dim: int, convention: str = "standard"
 ):
@@ -55,20 +69,20 @@ def bond_stiffness_for(
     return factor * jnp.asarray(shear_modulus) / influence.moment(dim)
 
 
-@dispatch_jit(light=True)
+@_formula
 def bond_energy_for(fracture_energy, influence: AbstractInfluence, dim: int):
     """C^+ (J/m^2) that gives Gc (J/m^2): Gc = C^+ (2 omega_{d-1} / omega_d) M_d."""
     geometric = 2.0 * ball_volume(dim - 1) / ball_volume(dim)
     return jnp.asarray(fracture_energy) / (geometric * influence.moment(dim))
 
 
-@dispatch_jit(light=True)
+@_formula
 def continuum_shear_modulus(curvature, influence: AbstractInfluence, dim: int):
     """Standard-convention mu = lambda (Pa) of the continuum model with g''(0) = curvature."""
     return jnp.asarray(curvature) * influence.moment(dim) / {2: 4.0, 3: 5.0}[dim]
 
 
-@dispatch_jit(light=True)
+@_formula
 def continuum_fracture_energy(C_plus, influence: AbstractInfluence, dim: int):
     """Gc (J/m^2) of the continuum model with asymptote C^+."""
     return (
