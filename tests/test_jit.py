@@ -30,9 +30,12 @@ def test_light_frame_program_equals_the_default_one(dtype):
     sim, state = _broken_state(dtype)
     light = jax.device_get(dispatch_jit(_frame, light=True)(sim, state, FIELDS, True))
     plain = jax.device_get(dispatch_jit(_frame)(sim, state, FIELDS, True))
+    # Bit-identical on the development machine; the tolerance allows another summation
+    # order on another CPU (sums over ~1e3 nodes and 1e4 bonds), nothing more.
+    rtol = 1e-4 if dtype == jnp.float32 else 1e-12
     leaves = jax.tree_util.tree_leaves
     for a, b in zip(leaves(light), leaves(plain), strict=True):
-        np.testing.assert_allclose(a, b, rtol=4 * np.finfo(dtype).eps, atol=0)
+        np.testing.assert_allclose(a, b, rtol=rtol, atol=rtol * float(np.max(np.abs(b))))
 
 
 def test_light_programs_inline_under_transformations():
