@@ -88,38 +88,31 @@ class H5Writer:
 
     def _write_series(self) -> None:
         for path, (values, units) in self._series.items():
-            if not values:
-                continue
-            data = np.asarray(values)
-            if path not in self.file:
-                ds = self.file.create_dataset(
-                    path, shape=(0,), maxshape=(None,), dtype=data.dtype, chunks=(256,)
-                )
-                ds.attrs["units"] = units
-            ds = self.file[path]
-            n = ds.shape[0]
-            ds.resize(n + len(data), axis=0)
-            ds[n:] = data
-            values.clear()
+            if values:
+                self._extend(self.file, path, np.asarray(values), units, chunk_rows=256)
+                values.clear()
         self.file.flush()
 
     @staticmethod
-    def _append(group, name, value, units, compress=False):
-        value = np.asarray(value)
-        if name not in group:
-            ds = group.create_dataset(
+    def _extend(parent, name, rows, units, chunk_rows=1, compress=False):
+        """Append `rows` (leading axis: one entry per frame) to an extensible dataset,
+        created on first use with its units."""
+        rows = np.asarray(rows)
+        shape = rows.shape[1:]
+        if name not in parent:
+            ds = parent.create_dataset(
                 name,
-                shape=(0,) + value.shape,
-                maxshape=(None,) + value.shape,
-                dtype=value.dtype,
-                chunks=(1,) + value.shape,
+                shape=(0,) + shape,
+                maxshape=(None,) + shape,
+                dtype=rows.dtype,
+                chunks=(chunk_rows,) + shape,
                 **(dict(compression="gzip", compression_opts=1, shuffle=True) if compress else {}),
             )
             ds.attrs["units"] = units
-        ds = group[name]
+        ds = parent[name]
         n = ds.shape[0]
-        ds.resize(n + 1, axis=0)
-        ds[n] = value
+        ds.resize(n + len(rows), axis=0)
+        ds[n:] = rows
 
     def write_frame(self, t: float, frame: dict) -> None:
         self._queue("time", t, "s")
@@ -131,10 +124,10 @@ class H5Writer:
                 group = self.file["fields"].require_group(name)
                 # Damage is mostly exact zeros and compresses many times; float fields (u, W, Z)
                 # hardly compress, and gzip would cost ~10 ms each per frame on the paper's grid.
-                self._append(
+                self._extend(
                     group,
                     "values",
-                    _to_file_layout(name, value),
+                    _to_file_layout(name, value)[None],
                     FIELD_UNITS[name],
                     compress=name == "damage",
                 )
