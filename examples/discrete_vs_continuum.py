@@ -16,14 +16,14 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import pdfrac_jax as pf  # noqa: E402
-from pdfrac_jax._effective import continuum_strength, effective_properties  # noqa: E402
+from pdfrac_jax.calibrate import continuum_strength, effective_properties  # noqa: E402
 
 
 def main():
     mu, gc, rho, h = 27e9, 135.0, 2440.0, 2e-3
     J = pf.LinearInfluence()
-    C = float(pf.bond_energy_for(gc, J, 2))
-    k = float(pf.bond_stiffness_for(mu, J, 2))
+    C = float(pf.calibrate.bond_energy_for(gc, J, 2))
+    k = float(pf.calibrate.bond_stiffness_for(mu, J, 2))
     model = pf.Model(
         pf.ExponentialPotential.from_stiffness(jnp.asarray(C), jnp.asarray(k)),
         jnp.asarray(rho),

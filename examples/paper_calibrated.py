@@ -23,9 +23,11 @@ def outcome(scene: pf.Scene) -> dict:
     t0 = time.perf_counter()
     sol = pf.run_scene(scene)
     wall = time.perf_counter() - t0
-    sim, _ = scene.build()
+    sim = scene.build().simulation
     x, y = sim.lattice.coordinates()
-    h = pf.crack_history(sol.fields["damage"], sol.field_times["damage"], x, y, start_x=0.24)
+    h = pf.analysis.crack_history(
+        sol.fields["damage"], sol.field_times["damage"], x, y, start_x=0.24
+    )
     grown = h.times[[len(t) > 0 for t in h.tips]]
     e = sol.energies
     return dict(

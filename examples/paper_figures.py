@@ -13,7 +13,7 @@ import os
 import time
 
 import pdfrac_jax as pf
-from pdfrac_jax._figures import read_run, summary_lines, write_figures
+from pdfrac_jax.analysis import read_run, summary_lines, write_figures
 
 
 def main():

@@ -93,7 +93,9 @@ class Circle(AbstractShape):
         return c - self.radius, c + self.radius
 
 
-class Union(AbstractShape):
+class ShapeUnion(AbstractShape):
+    """Points in any of the shapes."""
+
     shapes: tuple[AbstractShape, ...]
 
     def __init__(self, *shapes):
@@ -113,7 +115,7 @@ class Union(AbstractShape):
         return np.min(los, axis=0), np.max(his, axis=0)
 
 
-class Difference(AbstractShape):
+class ShapeDifference(AbstractShape):
     """`base` minus `removed` (holes, slots)."""
 
     base: AbstractShape

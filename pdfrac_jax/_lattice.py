@@ -150,36 +150,90 @@ class Lattice(eqx.Module):
         padded = self.pad(self.material)
         return [self.material & self.neighbour(padded, k) for k in range(len(self.offsets))]
 
+    # ---- construction ---------------------------------------------------------------
+    @classmethod
+    def create(
+        cls,
+        material,
+        spacing,
+        horizon,
+        *,
+        origin: tuple[float, ...] | None = None,
+        precracks: tuple[Segment, ...] = (),
+        intact0=None,
+        dtype=jnp.float32,
+    ) -> "Lattice":
+        """The one factory: a lattice on the grid of the boolean node mask `material`.
 
-def build_lattice(
-    body: AbstractShape,
-    spacing: float,
-    horizon: float,
-    precracks: tuple[Segment, ...] = (),
-    dtype=jnp.float32,
-) -> Lattice:
-    """Grid covering the body's bounding box, its material mask and the t = 0 bond mask."""
-    h, eps = float(spacing), float(horizon)
-    if not h > 0:
-        raise SceneError(f"grid.spacing = {spacing!r} must be positive (m).")
-    if not eps > h:
-        raise SceneError(
-            f"grid.horizon = {horizon!r} m must exceed grid.spacing = {spacing!r} m, or no bond "
-            "exists; the seed's simulations use horizon = 3 * spacing."
+        Arguments:
+            material: node mask, shape = the grid (NumPy or JAX, boolean).
+            spacing, horizon: h and eps (m); floats or arrays of `dtype`.
+            origin: the grid's lower corner (m); nodes sit at origin + (i + 1/2) h.
+            precracks: segments whose crossing bonds are removed at t = 0 (2D).
+            intact0: the t = 0 bond mask [n_offsets, *grid], when already known (the
+                nondimensional form keeps the original's); otherwise both ends in the
+                material and crossing no pre-crack.
+            dtype: floating dtype of h and eps (and so of every field on the lattice).
+
+        Returns:
+            The Lattice. Raises SceneError for h <= 0, eps <= h or an empty mask.
+        """
+        h, eps = float(spacing), float(horizon)
+        if not h > 0:
+            raise SceneError(f"grid.spacing = {spacing!r} must be positive (m).")
+        if not eps > h:
+            raise SceneError(
+                f"grid.horizon = {horizon!r} m must exceed grid.spacing = {spacing!r} m, or no "
+                "bond exists; the seed's simulations use horizon = 3 * spacing."
+            )
+        mask = np.asarray(material, dtype=bool)
+        if not mask.any():
+            raise SceneError(
+                "the body contains no grid node; check its extent against grid.spacing."
+            )
+        shape = mask.shape
+        origin = (0.0,) * mask.ndim if origin is None else tuple(float(x) for x in origin)
+        offsets = half_offsets(eps / h, mask.ndim)
+        halo = halo_width(offsets)
+        if intact0 is None:
+            intact0 = _bonds_at_rest(mask, offsets, halo, origin, h, precracks)
+        elif tuple(np.shape(intact0)) != (len(offsets),) + shape:
+            raise ValueError(
+                f"intact0 has shape {np.shape(intact0)}; this stencil needs "
+                f"{(len(offsets),) + shape}."
+            )
+        return cls(
+            shape=shape,
+            offsets=offsets,
+            halo=halo,
+            origin=origin,
+            spacing=jnp.asarray(spacing, dtype=dtype),
+            horizon=jnp.asarray(horizon, dtype=dtype),
+            material=jnp.asarray(material),
+            intact0=jnp.asarray(intact0),
         )
-    lower, upper = body.bounds()
-    dim = body.dimension
-    shape = tuple(max(1, int(round((hi - lo) / h))) for lo, hi in zip(lower, upper, strict=True))
-    origin = tuple(float(x) for x in lower)
-    axes = [lo + (np.arange(n) + 0.5) * h for lo, n in zip(lower, shape, strict=True)]
-    points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
-    material = body.contains(points)
-    if not material.any():
-        raise SceneError("the body contains no grid node; check its extent against grid.spacing.")
-    for crack in precracks:
-        crack.check_inside(body, h)
-    offsets = half_offsets(eps / h, dim)
-    halo = halo_width(offsets)
+
+    def scaled(self, length) -> "Lattice":
+        """The same lattice with lengths measured in units of `length` (m)."""
+        return Lattice.create(
+            self.material,
+            self.spacing / length,
+            self.horizon / length,
+            origin=tuple(o / length for o in self.origin),
+            intact0=self.intact0,
+            dtype=self.spacing.dtype,
+        )
+
+
+def _grid_points(origin, shape, h) -> np.ndarray:
+    axes = [lo + (np.arange(n) + 0.5) * h for lo, n in zip(origin, shape, strict=True)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+
+
+def _bonds_at_rest(material, offsets, halo, origin, h, precracks) -> np.ndarray:
+    """Bonds with both ends in the material that cross no pre-crack."""
+    shape = material.shape
+    points = _grid_points(origin, shape, h) if precracks else None
     padded = np.pad(material, halo)
     intact0 = np.empty((len(offsets),) + shape, dtype=bool)
     for k, o in enumerate(offsets):
@@ -188,13 +242,37 @@ def build_lattice(
         for crack in precracks:
             far = points + h * np.asarray(o, dtype=np.float64)
             intact0[k] &= ~crack.crosses(points, far)
-    return Lattice(
-        shape=shape,
-        offsets=offsets,
-        halo=halo,
-        origin=origin,
-        spacing=jnp.asarray(h, dtype=dtype),
-        horizon=jnp.asarray(eps, dtype=dtype),
-        material=jnp.asarray(material),
-        intact0=jnp.asarray(intact0),
+    return intact0
+
+
+def build_lattice(
+    body: AbstractShape,
+    spacing: float,
+    horizon: float,
+    precracks: tuple[Segment, ...] = (),
+    dtype=jnp.float32,
+) -> Lattice:
+    """The grid covering the body's bounding box, its material mask and t = 0 bond mask.
+
+    Arguments:
+        body: the material region (a shape).
+        spacing, horizon: h and eps (m).
+        precracks: segments whose crossing bonds are removed at t = 0.
+        dtype: floating dtype of the lattice.
+
+    Returns:
+        The Lattice (see `Lattice.create`). Raises SceneError for bad h, eps, an empty
+        body or a pre-crack outside the body's box.
+    """
+    h = float(spacing)
+    if not h > 0:
+        raise SceneError(f"grid.spacing = {spacing!r} must be positive (m).")
+    lower, upper = body.bounds()
+    shape = tuple(max(1, int(round((hi - lo) / h))) for lo, hi in zip(lower, upper, strict=True))
+    origin = tuple(float(x) for x in lower)
+    material = body.contains(_grid_points(origin, shape, h))
+    for crack in precracks:
+        crack.check_inside(body, h)
+    return Lattice.create(
+        material, spacing, horizon, origin=origin, precracks=precracks, dtype=dtype
     )

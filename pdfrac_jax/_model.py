@@ -46,7 +46,7 @@ def kernel(model: Model, lattice: Lattice) -> Float[Array, " bonds"]:
 
 
 def bond_r(
-    lattice: Lattice, u: Float[Array, "dim *grid"], extended: bool = False
+    lattice: Lattice, u: Float[Array, "dim *grid"], *, extended: bool = False
 ) -> list[Float[Array, "*grid"]]:
     """r = sqrt(L) S for every half bond (a list over offsets).
 

@@ -60,7 +60,15 @@ def max_frequency(model: Model, lattice: Lattice, samples: int | None = None):
 
 @dispatch_jit(light=True)
 def stable_time_step(model: Model, lattice: Lattice, samples: int | None = None):
-    """Exact stability limit of velocity Verlet for the linearised lattice, 2 / omega_max (s)."""
+    """Exact stability limit of velocity Verlet for the linearised lattice.
+
+    Arguments:
+        model, lattice: the model on its lattice.
+        samples: Brillouin-zone samples per axis (default 97 in 2D, 25 in 3D).
+
+    Returns:
+        2 / omega_max (s), omega_max the largest frequency of the lattice's symbol.
+    """
     return 2.0 / max_frequency(model, lattice, samples)
 
 

@@ -12,7 +12,7 @@ RHO = 2440.0
 
 def glass_model(dtype=jnp.float64, degradation=None, influence=None, potential="exponential"):
     influence = influence or pf.LinearInfluence()
-    from pdfrac_jax._calibration import bond_energy_for, bond_stiffness_for
+    from pdfrac_jax.calibrate import bond_energy_for, bond_stiffness_for
 
     C = float(bond_energy_for(GC, influence, 2))
     k = float(bond_stiffness_for(MU, influence, 2))
@@ -38,7 +38,7 @@ def plate(nx, ny, h=2e-3, m=3, precracks=(), dtype=jnp.float64, body=None):
 def simulation(lattice, model, dt=None, loads=(), track_energy=True):
     dt = float(pf.stable_time_step(model, lattice)) * 0.9 if dt is None else dt
     return pf.Simulation(
-        model, lattice, loads, jnp.asarray(dt, lattice.spacing.dtype), track_energy
+        model, lattice, loads, jnp.asarray(dt, lattice.spacing.dtype), track_energy=track_energy
     )
 
 
@@ -53,8 +53,8 @@ def forces(sim, state_or_u):
     u = state_or_u
     lat, model = sim.lattice, sim.model
     st = pf.initial_state(sim, u)
-    r = pf.bond_r(lat, st.u)
-    from pdfrac_jax._model import bond_gamma
+    r = pf.physics.bond_r(lat, st.u)
+    from pdfrac_jax.physics import bond_gamma
 
     gamma = bond_gamma(model, lat, st.intact, st.history)
-    return pf.force_density(model, lat, r, gamma), st
+    return pf.physics.force_density(model, lat, r, gamma), st

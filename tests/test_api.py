@@ -13,9 +13,9 @@ import pdfrac_jax as pf
 @pytest.mark.parametrize(
     "tf, expected",
     [
-        (pf.Constant(), [1.0, 1.0, 1.0, 1.0]),
+        (pf.ConstantInTime(), [1.0, 1.0, 1.0, 1.0]),
         (pf.Ramp(2e-6), [0.0, 0.5, 1.0, 1.0]),
-        (pf.Step(1e-6, 2.5e-6), [0.0, 1.0, 1.0, 0.0]),
+        (pf.Pulse(1e-6, 2.5e-6), [0.0, 1.0, 1.0, 0.0]),
         (pf.UserTimeFunction(lambda t: jnp.sin(1e6 * t)), np.sin([0.0, 1.0, 2.0, 3.0])),
     ],
 )
@@ -28,7 +28,7 @@ def test_time_function_errors():
     with pytest.raises(pf.SceneError, match="duration"):
         pf.Ramp(0.0)
     with pytest.raises(pf.SceneError, match="stop"):
-        pf.Step(2.0, 1.0)
+        pf.Pulse(2.0, 1.0)
 
 
 def test_external_work_of_a_constant_load_is_b_dot_displacement():
@@ -67,7 +67,7 @@ def test_advance_folds_the_per_node_energy_sums_that_step_leaves_pending():
 
 def test_vmap_over_material_parameters():
     lat = plate(16, 10)
-    model = glass_model(degradation=pf.Elastic())
+    model = glass_model(degradation=pf.NoDegradation())
     sim = simulation(lat, model)
     u0 = random_field(lat, 1e-6, seed=3)
     betas = jnp.asarray([0.8, 1.0, 1.25]) * model.potential.beta
@@ -75,7 +75,7 @@ def test_vmap_over_material_parameters():
     def final_energy(beta):
         s = eqx.tree_at(lambda x: x.model.potential.beta, sim, beta)
         st = pf.advance(s, pf.initial_state(s, u0), 20)
-        return pf.kinetic_energy(s, st)
+        return pf.physics.kinetic_energy(s, st)
 
     batched = jax.vmap(final_energy)(betas)
     looped = jnp.stack([final_energy(b) for b in betas])
@@ -84,7 +84,7 @@ def test_vmap_over_material_parameters():
 
 def test_reverse_mode_gradient_through_the_scan_matches_finite_differences():
     lat = plate(12, 10)
-    model = glass_model(degradation=pf.Elastic())
+    model = glass_model(degradation=pf.NoDegradation())
     sim = simulation(lat, model)
     # A smooth field: with white noise the result oscillates in beta on a scale of 1e-5
     # (phases of the highest modes), and finite differences need h < 1e-6 to resolve it.
@@ -94,7 +94,7 @@ def test_reverse_mode_gradient_through_the_scan_matches_finite_differences():
     def objective(log_beta):
         s = eqx.tree_at(lambda x: x.model.potential.beta, sim, jnp.exp(log_beta))
         st = pf.advance(s, pf.initial_state(s, u0), 30)
-        return pf.kinetic_energy(s, st)
+        return pf.physics.kinetic_energy(s, st)
 
     x0 = jnp.log(model.potential.beta)
     g = float(jax.grad(objective)(x0))

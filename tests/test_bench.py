@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 import pdfrac_jax as pf
-from pdfrac_jax._bench import NumpyStepper, _measure, _scene
+from pdfrac_jax.bench import NumpyStepper, measure_step, paper_like_scene
 
 
 def test_numpy_baseline_matches_the_solver_over_steps():
-    sim, _ = _scene(60, 30, "float64").build()
+    sim = paper_like_scene(60, 30, "float64").build().simulation
     st = pf.advance(sim, pf.initial_state(sim), 40)
     ref = NumpyStepper(sim)
     carry = [
@@ -30,7 +30,7 @@ def test_numpy_baseline_matches_the_solver_over_steps():
 
 
 def test_bench_row():
-    row = _measure("30k", "float32", steps=5, repeats=1, numpy_steps=1)
+    row = measure_step("30k", "float32", steps=5, repeats=1, numpy_steps=1)
     assert row["nodes"] == 240 * 120 and row["bonds"] > 12 * 240 * 120 * 0.9
     assert row["force_diff"] < 1e-4  # float32 solver vs float64 NumPy
     assert row["ms_per_step"] > 0 and row["speedup"] > 1
@@ -38,7 +38,7 @@ def test_bench_row():
 
 
 def test_chunk_sweep_rows():
-    from pdfrac_jax._bench import bench_chunks
+    from pdfrac_jax.bench import bench_chunks
 
     lines = []
     rows = bench_chunks(chunks=(5,), grid="30k", total_steps=10, repeats=1, out=lines.append)
@@ -48,7 +48,7 @@ def test_chunk_sweep_rows():
 
 @pytest.mark.slow
 def test_paper_run_rows():
-    from pdfrac_jax._bench import bench_paper_run
+    from pdfrac_jax.bench import bench_paper_run
 
     lines = []
     rows = bench_paper_run(repeats=1, out=lines.append)
@@ -58,7 +58,7 @@ def test_paper_run_rows():
 
 
 def test_precision_ratio():
-    from pdfrac_jax._bench import precision_ratio
+    from pdfrac_jax.bench import precision_ratio
 
     r = precision_ratio("30k", steps=3, rounds=2)
     assert r["float32_ms"] > 0 and r["float64_ms"] > 0 and r["ratio"] > 0.5

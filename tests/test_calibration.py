@@ -6,16 +6,19 @@ import pytest
 from helpers import GC, MU, RHO, glass_model, plate
 
 import pdfrac_jax as pf
-from pdfrac_jax._effective import (
+from pdfrac_jax.calibrate import (
+    CalibrationError,
+    CalibrationTarget,
+    calibrate_lattice,
     continuum_strength,
     effective_properties,
     elasticity_tensor,
     lattice_fracture_energy,
     patch_lattice,
+    run_calibration,
     uniaxial_strength,
 )
-from pdfrac_jax._fit import CalibrationError, CalibrationTarget, calibrate_lattice, run_calibration
-from pdfrac_jax._nondim import (
+from pdfrac_jax.nondim import (
     Scales,
     state_to_dimensional,
     state_to_nondimensional,
@@ -35,7 +38,7 @@ def test_patch_hessian_equals_the_lattice_sum():
     lat = patch_lattice(2e-3, 6e-3)
     np.testing.assert_allclose(
         np.asarray(elasticity_tensor(model, lat)),
-        np.asarray(pf.lattice_elasticity_tensor(model, lat)),
+        np.asarray(pf.calibrate.lattice_elasticity_tensor(model, lat)),
         rtol=1e-9,
         atol=1e-3,
     )
@@ -44,16 +47,16 @@ def test_patch_hessian_equals_the_lattice_sum():
 def test_lattice_fracture_energy_equals_breaking_the_bonds_of_a_line():
     """The lattice sum against the same code path: cut every bond crossing y = 20 h."""
     nx, ny, h = 60, 40, 2e-3
-    model = glass_model(degradation=pf.Elastic())
+    model = glass_model(degradation=pf.NoDegradation())
     whole = plate(nx, ny)
     cut = plate(nx, ny, precracks=(pf.Segment((-h, 20 * h), ((nx + 1) * h, 20 * h)),))
     # Bonds cut by the line are intact in `whole` and missing in `cut`: F of `whole` with
     # those bonds failed is C+ x their weights.
-    failed, _ = pf.failure_and_process_zone(model, whole, cut.intact0, None)
+    failed, _ = pf.physics.failure_and_process_zone(model, whole, cut.intact0, None)
     per_length = lattice_fracture_energy(
         model, patch_lattice(h, 3 * h), break_energy=model.potential.C_plus
     )
-    w = np.asarray(pf.pair_energy_weight(model, whole)) * float(model.potential.C_plus)
+    w = np.asarray(pf.physics.pair_energy_weight(model, whole)) * float(model.potential.C_plus)
     expected = sum(w[k] * abs(oy) * (nx - abs(ox)) for k, (ox, oy) in enumerate(whole.offsets))
     assert float(failed) == pytest.approx(expected, rel=1e-12)
     assert float(per_length) * nx * h == pytest.approx(
@@ -113,7 +116,7 @@ def test_calibration_job_writes_a_usable_scene_fragment(tmp_path):
     frag = tomllib.loads(fragment)
     scene_dict.update(frag)
     scene = pf.Scene.from_dict(scene_dict)
-    sim, _ = scene.build()
+    sim = scene.build().simulation
     assert float(sim.model.potential.C_plus) == pytest.approx(result.C_plus, rel=1e-6)
     assert isinstance(sim.model.influence, pf.PowerInfluence)
 
@@ -124,12 +127,13 @@ def test_nondimensional_run_maps_onto_the_si_run():
     d["precision"] = "float64"
     d["time"]["end"] = 100e-6  # long enough for bonds to break
     scene = pf.Scene.from_dict(d)
-    sim, info = scene.build()
+    setup = scene.build()
+    sim = setup.simulation
     scales = Scales(length=0.1, time=1e-5, energy=float(sim.model.potential.C_plus))
     nd = to_nondimensional(sim, scales)
     st = pf.initial_state(sim)
     st_nd = pf.initial_state(nd)
-    n = info["n_steps"]
+    n = setup.n_steps
     out = pf.advance(sim, st, n)
     out_nd = pf.advance(nd, st_nd, n)
     back = state_to_dimensional(out_nd, scales, sim)
@@ -150,7 +154,7 @@ def test_nondimensional_run_maps_onto_the_si_run():
 
 
 def test_measured_wave_speeds_after_calibration(glass_fit):
-    from pdfrac_jax._verify import measured_wave_speed
+    from pdfrac_jax.calibrate import measured_wave_speed
 
     r = glass_fit
     for kind, target in (("P", np.sqrt(3 * MU / RHO)), ("S", np.sqrt(MU / RHO))):
@@ -169,11 +173,11 @@ def test_strength_scales_as_inverse_sqrt_horizon():
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_continuum_strength_scaling_and_horizon_for_strength(dim):
-    from pdfrac_jax._effective import horizon_bound, horizon_for_strength
+    from pdfrac_jax.calibrate import horizon_bound, horizon_for_strength
 
     J = pf.LinearInfluence()
-    C = pf.bond_energy_for(GC, J, dim)
-    k = pf.bond_stiffness_for(MU, J, dim)
+    C = pf.calibrate.bond_energy_for(GC, J, dim)
+    k = pf.calibrate.bond_stiffness_for(MU, J, dim)
     model = pf.Model(pf.ExponentialPotential.from_stiffness(C, k), jnp.asarray(RHO), J)
     s1 = float(continuum_strength(model, 4e-3, dim))
     s2 = float(continuum_strength(model, 16e-3, dim))
@@ -184,7 +188,7 @@ def test_continuum_strength_scaling_and_horizon_for_strength(dim):
     E = 8 * MU / 3 if dim == 2 else 2.5 * MU
     assert horizon_bound(GC, E, 40e6) / horizon_bound(GC, E, 20e6) == pytest.approx(0.25)
     # sigma_F = K g'(r_c): K is independent of C at fixed beta and falls as 1/sqrt(eps).
-    from pdfrac_jax._effective import strength_factor
+    from pdfrac_jax.calibrate import strength_factor
 
     K = float(strength_factor(model, 4e-3, dim))
     assert K * float(model.potential.dg(model.potential.critical_r)) == pytest.approx(s1)

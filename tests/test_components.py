@@ -65,17 +65,17 @@ def test_influence_is_zero_outside_the_ball():
 
 def test_closed_form_calibration_matches_the_seed_and_inverts():
     J = pf.LinearInfluence()
-    assert float(pf.bond_energy_for(135.0, J, 2)) == pytest.approx(3 * np.pi * 135.0)
+    assert float(pf.calibrate.bond_energy_for(135.0, J, 2)) == pytest.approx(3 * np.pi * 135.0)
     for dim, inf in [(2, J), (3, J), (2, pf.PolynomialInfluence(3.0)), (3, pf.ConstantInfluence())]:
-        C = pf.bond_energy_for(135.0, inf, dim)
-        k = pf.bond_stiffness_for(27e9, inf, dim)
-        assert float(pf.continuum_fracture_energy(C, inf, dim)) == pytest.approx(135.0)
-        assert float(pf.continuum_shear_modulus(k, inf, dim)) == pytest.approx(27e9)
+        C = pf.calibrate.bond_energy_for(135.0, inf, dim)
+        k = pf.calibrate.bond_stiffness_for(27e9, inf, dim)
+        assert float(pf.calibrate.continuum_fracture_energy(C, inf, dim)) == pytest.approx(135.0)
+        assert float(pf.calibrate.continuum_shear_modulus(k, inf, dim)) == pytest.approx(27e9)
     # 3D, J = 1 - r: Gc = C (2 pi / (4 pi / 3)) / 20 = 3 C / 40 ; mu = g''(0) / (5 * 20).
-    assert float(pf.bond_energy_for(135.0, J, 3)) == pytest.approx(135.0 * 40 / 3)
-    assert float(pf.bond_stiffness_for(27e9, J, 3)) == pytest.approx(27e9 * 100)
-    assert pf.shear_from_youngs(72e9, 2) == pytest.approx(27e9)
-    assert pf.shear_from_youngs(72e9, 3) == pytest.approx(28.8e9)
+    assert float(pf.calibrate.bond_energy_for(135.0, J, 3)) == pytest.approx(135.0 * 40 / 3)
+    assert float(pf.calibrate.bond_stiffness_for(27e9, J, 3)) == pytest.approx(27e9 * 100)
+    assert pf.calibrate.shear_from_youngs(72e9, 2) == pytest.approx(27e9)
+    assert pf.calibrate.shear_from_youngs(72e9, 3) == pytest.approx(28.8e9)
 
 
 def test_parameter_errors_name_the_field():

@@ -6,7 +6,6 @@ import pytest
 from helpers import glass_model, plate, random_field, simulation
 
 import pdfrac_jax as pf
-from pdfrac_jax._run import SaveAt, solve
 
 
 def test_precrack_removes_exactly_the_crossing_bonds():
@@ -27,7 +26,7 @@ def test_partial_precrack_and_damage_definition():
     lat = plate(nx, ny, precracks=(crack,))
     model = glass_model()
     st_intact = lat.intact0
-    d = np.asarray(pf.node_damage(model, lat, st_intact, None))
+    d = np.asarray(pf.physics.node_damage(model, lat, st_intact, None))
     # Far from the crack: no damage. Next to it: the J-weighted fraction of crossing bonds.
     assert d[20, 2] == 0.0 and d[25, 10] == 0.0
     J = np.asarray(model.influence(lat.bond_lengths() / lat.horizon))
@@ -37,7 +36,7 @@ def test_partial_precrack_and_damage_definition():
     cut = sum(J[k] for k, (ox, oy) in enumerate(lat.offsets) if oy != 0)
     assert d[4, 10] == pytest.approx(cut / total, rel=1e-12)
     # All bonds broken -> damage 1 on every material node.
-    d_all = np.asarray(pf.node_damage(model, lat, jnp.zeros_like(lat.intact0), None))
+    d_all = np.asarray(pf.physics.node_damage(model, lat, jnp.zeros_like(lat.intact0), None))
     assert np.allclose(d_all, 1.0)
 
 
@@ -74,14 +73,15 @@ def test_max_strain_law_profile():
 
 def _elastic_residual(dt_fraction, steps_time=4e-5):
     lat = plate(24, 16)
-    model = glass_model(degradation=pf.Elastic())
+    model = glass_model(degradation=pf.NoDegradation())
     dt = dt_fraction * float(pf.stable_time_step(model, lat))
     sim = simulation(lat, model, dt=dt)
     x, y = np.meshgrid(*lat.coordinates(), indexing="ij")
     u0 = 2e-6 * np.stack([np.sin(40 * x), np.cos(50 * y) * np.sin(30 * x)])
     st = pf.initial_state(sim, jnp.asarray(u0))
     n = int(round(steps_time / dt))
-    sol = solve(sim, st, n, SaveAt(steps=tuple(range(0, n + 1, max(1, n // 40))), fields=()))
+    saveat = pf.SaveAt(steps=tuple(range(0, n + 1, max(1, n // 40))), fields=())
+    sol = pf.solve(pf.Setup.from_simulation(sim, n, saveat=saveat, state=st))
     e = sol.energies
     return np.max(np.abs(e["residual"])) / (e["kinetic"][0] + e["elastic"][0])
 
@@ -95,7 +95,7 @@ def test_energy_balance_elastic_is_second_order_in_dt():
 
 
 def test_energy_balance_with_body_force_and_bond_breaking():
-    from pdfrac_jax._job import load_scene, run_scene
+    from pdfrac_jax import load_scene, run_scene
 
     scene = load_scene("small")
     scene = scene.from_dict({**scene.to_dict(), "precision": "float64"})
@@ -110,7 +110,7 @@ def test_energy_balance_with_body_force_and_bond_breaking():
 
 def test_nonfinite_state_is_reported_with_step_and_time():
     lat = plate(12, 12)
-    model = glass_model(degradation=pf.Elastic())
+    model = glass_model(degradation=pf.NoDegradation())
     sim = simulation(lat, model)
     u = np.zeros((2,) + lat.shape)
     u[0, 5, 5] = np.nan
@@ -119,7 +119,8 @@ def test_nonfinite_state_is_reported_with_step_and_time():
         **{**{f: getattr(st, f) for f in st.__dataclass_fields__}, "v": jnp.asarray(u)}
     )
     with pytest.raises(pf.SimulationError, match=r"non-finite state at step 1 \(t = "):
-        solve(sim, st, 50, SaveAt(steps=(0,), fields=()), energy_tolerance=0.0)
+        setup = pf.Setup.from_simulation(sim, 50, saveat=pf.SaveAt(steps=(0,), fields=()))
+        pf.solve(setup, state=st, energy_tolerance=0.0)
 
 
 def test_error_if_inside_jit():
@@ -134,7 +135,9 @@ def test_error_if_inside_jit():
             "v": st.v.at[0, 3, 3].set(jnp.inf),
         }
     )
-    out = pf.check_finite(pf.advance(sim, st, 3))
+    out = pf.physics.check_finite(pf.advance(sim, st, 3))
     assert int(out.nonfinite_step) == -1
     with pytest.raises(Exception, match="non-finite"):
-        eqx.filter_jit(lambda s: pf.check_finite(pf.advance(sim, s, 3)))(bad).u.block_until_ready()
+        eqx.filter_jit(lambda s: pf.physics.check_finite(pf.advance(sim, s, 3)))(
+            bad
+        ).u.block_until_ready()

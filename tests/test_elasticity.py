@@ -7,14 +7,14 @@ import pytest
 from helpers import MU, RHO, glass_model, plate
 
 import pdfrac_jax as pf
-from pdfrac_jax._calibration import bond_stiffness_for
+from pdfrac_jax.calibrate import bond_stiffness_for
 
 
 def _centre_density(lat, model, F):
     x, y = np.meshgrid(*lat.coordinates(), indexing="ij")
     pts = np.stack([x, y])
     u = jnp.asarray(np.einsum("ij,jab->iab", F, pts))
-    W = pf.strain_energy_density(model, lat, u, lat.intact0, None)
+    W = pf.physics.strain_energy_density(model, lat, u, lat.intact0, None)
     i, j = (n // 2 for n in lat.shape)
     return float(W[i, j])
 
@@ -66,10 +66,10 @@ def test_lattice_tensor_is_the_hessian_of_the_energy_density():
 
     def W(Fflat):
         u = jnp.einsum("ij,jab->iab", Fflat.reshape(2, 2), pts)
-        return pf.strain_energy_density(model, lat, u, lat.intact0, None)[i, j]
+        return pf.physics.strain_energy_density(model, lat, u, lat.intact0, None)[i, j]
 
     H = jax.hessian(W)(jnp.zeros(4)).reshape(2, 2, 2, 2)
-    C = pf.lattice_elasticity_tensor(model, lat)
+    C = pf.calibrate.lattice_elasticity_tensor(model, lat)
     np.testing.assert_allclose(np.asarray(H), np.asarray(C), rtol=1e-8, atol=1e-6 * float(C.max()))
 
 
@@ -80,11 +80,11 @@ def test_long_wave_speeds_from_dispersion_match_lattice_moduli_and_converge():
     errors = []
     for m in (3, 6, 12):
         lat = plate(8, 8, m=m)
-        cP, cS = (float(c) for c in pf.long_wave_speeds(model, lat))
+        cP, cS = (float(c) for c in pf.calibrate.long_wave_speeds(model, lat))
         # Dispersion relation at a long wavelength (100 h) along x.
         k = 2 * np.pi / (200 * float(lat.horizon))  # long wave: k eps = 0.03
         omega2 = np.linalg.eigvalsh(
-            np.asarray(pf.dispersion_matrix(model, lat, jnp.asarray([k, 0.0])))
+            np.asarray(pf.physics.dispersion_matrix(model, lat, jnp.asarray([k, 0.0])))
         )
         np.testing.assert_allclose(np.sqrt(omega2) / k, [cS, cP], rtol=2e-3)
         errors.append((cP / cP_target - 1, cS / cS_target - 1))
@@ -97,17 +97,17 @@ def test_long_wave_speeds_from_dispersion_match_lattice_moduli_and_converge():
 
 def test_dispersion_symbol_is_the_force_operator_on_a_plane_wave():
     lat = plate(40, 40, m=3)
-    model = glass_model(degradation=pf.Elastic())
+    model = glass_model(degradation=pf.NoDegradation())
     h = float(lat.spacing)
     kvec = np.array([2 * np.pi / (13 * h), 2 * np.pi / (29 * h)])
     amp = np.array([0.6, -0.8]) * 1e-9  # small: linear regime
     x, y = np.meshgrid(*lat.coordinates(), indexing="ij")
     phase = kvec[0] * x + kvec[1] * y
     u = jnp.asarray(amp[:, None, None] * np.cos(phase))
-    r = pf.bond_r(lat, u)
+    r = pf.physics.bond_r(lat, u)
     gamma = [jnp.ones(lat.shape)] * len(r)
-    f = np.asarray(pf.force_density(model, lat, r, gamma))
-    D = np.asarray(pf.dispersion_matrix(model, lat, jnp.asarray(kvec))) * RHO
+    f = np.asarray(pf.physics.force_density(model, lat, r, gamma))
+    D = np.asarray(pf.physics.dispersion_matrix(model, lat, jnp.asarray(kvec))) * RHO
     expected = -(D @ amp)[:, None, None] * np.cos(phase)
     inner = (slice(None), slice(4, -4), slice(4, -4))  # away from the free edges
     np.testing.assert_allclose(

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import pdfrac_jax as pf
-from pdfrac_jax._figures import rayleigh_speed, read_run, summary_lines, write_figures
+from pdfrac_jax.analysis import rayleigh_speed, read_run, summary_lines, write_figures
 
 pytest.importorskip("matplotlib")
 
@@ -41,7 +41,7 @@ def test_figures_from_a_small_run(tmp_path):
 
 
 def test_cli_figures(tmp_path, capsys):
-    from pdfrac_jax._cli import main
+    from pdfrac_jax.cli import main
 
     d = pf.load_scene("small").to_dict()
     d["time"]["end"] = 20e-6

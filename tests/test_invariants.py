@@ -6,17 +6,17 @@ import numpy as np
 from helpers import glass_model, plate, random_field, simulation
 
 import pdfrac_jax as pf
-from pdfrac_jax._model import bond_gamma
+from pdfrac_jax.physics import bond_gamma
 
 
 def _force(model, lat, u, intact=None):
     intact = lat.intact0 if intact is None else intact
-    r = pf.bond_r(lat, u)
-    return pf.force_density(model, lat, r, bond_gamma(model, lat, intact, None))
+    r = pf.physics.bond_r(lat, u)
+    return pf.physics.force_density(model, lat, r, bond_gamma(model, lat, intact, None))
 
 
 def _holed_plate():
-    body = pf.Difference(pf.Rectangle((0, 0), (0.06, 0.04)), pf.Circle((0.03, 0.02), 0.006))
+    body = pf.ShapeDifference(pf.Rectangle((0, 0), (0.06, 0.04)), pf.Circle((0.03, 0.02), 0.006))
     crack = (pf.Segment((0.0, 0.021), (0.015, 0.021)),)
     return pf.build_lattice(body, 2e-3, 6e-3, crack, dtype=jnp.float64)
 
@@ -60,7 +60,7 @@ def test_force_is_minus_gradient_of_elastic_energy():
         # Break a random tenth of the bonds, so gamma matters too.
         rng = np.random.default_rng(2)
         intact = lat.intact0 & jnp.asarray(rng.random(lat.intact0.shape) > 0.1)
-        grad = jax.grad(pf.elastic_energy, argnums=2)(model, lat, u, intact, None)
+        grad = jax.grad(pf.physics.elastic_energy, argnums=2)(model, lat, u, intact, None)
         f = _force(model, lat, u, intact)
         V = float(lat.node_volume())
         np.testing.assert_allclose(
@@ -71,10 +71,12 @@ def test_force_is_minus_gradient_of_elastic_energy():
 def test_rate_form_of_energy_balance_by_autodiff():
     # dK/dt + dE/dt = int b . v for an elastic step: dE/dt = grad E . v = -V sum f . v.
     lat = plate(20, 14)
-    model = glass_model(degradation=pf.Elastic())
+    model = glass_model(degradation=pf.NoDegradation())
     u = random_field(lat, 1e-5, seed=3)
     v = random_field(lat, 1e-1, seed=4)
-    _, dE = jax.jvp(lambda uu: pf.elastic_energy(model, lat, uu, lat.intact0, None), (u,), (v,))
+    _, dE = jax.jvp(
+        lambda uu: pf.physics.elastic_energy(model, lat, uu, lat.intact0, None), (u,), (v,)
+    )
     f = _force(model, lat, u)
     V = lat.node_volume()
     np.testing.assert_allclose(float(dE), float(-V * jnp.sum(f * v)), rtol=1e-10)
@@ -107,7 +109,7 @@ def test_three_dimensional_lattice_invariants():
         np.abs(np.asarray(jnp.sum(f, axis=(1, 2, 3))))
         < 1e-12 * np.asarray(jnp.sum(jnp.abs(f), axis=(1, 2, 3)))
     )
-    grad = jax.grad(lambda uu: pf.elastic_energy(model, lat, uu, lat.intact0, None))(u)
+    grad = jax.grad(lambda uu: pf.physics.elastic_energy(model, lat, uu, lat.intact0, None))(u)
     np.testing.assert_allclose(
         np.asarray(f),
         -np.asarray(grad) / float(lat.node_volume()),
@@ -133,15 +135,15 @@ def test_extended_domain_force_equals_the_grid_force():
     lat = _holed_plate()
     model = glass_model(degradation=pf.MaxStrainDegradation())
     u = random_field(lat, 2e-5, seed=7)
-    r = pf.bond_r(lat, u)
+    r = pf.physics.bond_r(lat, u)
     history = jnp.stack(r) * 1.5  # some bonds degraded, some broken
     intact = lat.intact0 & (history < 3 * model.potential.critical_r)
-    grid = pf.force_density(model, lat, r, bond_gamma(model, lat, intact, history))
-    r_ext = pf.bond_r(lat, u, extended=True)
+    grid = pf.physics.force_density(model, lat, r, bond_gamma(model, lat, intact, history))
+    r_ext = pf.physics.bond_r(lat, u, extended=True)
     assert r_ext[0].shape == tuple(n + 2 * lat.halo for n in lat.shape)
     np.testing.assert_allclose(np.asarray(lat.interior(jnp.stack(r_ext))), np.stack(r), rtol=1e-13)
     gamma_ext = bond_gamma(model, lat, lat.pad(intact, fill=False), lat.pad(history))
-    ext = pf.force_density(model, lat, r_ext, gamma_ext)
+    ext = pf.physics.force_density(model, lat, r_ext, gamma_ext)
     scale = float(jnp.max(jnp.abs(grid)))
     assert scale > 0
     np.testing.assert_allclose(np.asarray(ext), np.asarray(grid), rtol=0, atol=1e-12 * scale)

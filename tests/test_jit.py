@@ -7,8 +7,6 @@ import pytest
 from helpers import glass_model, plate, simulation
 
 import pdfrac_jax as pf
-from pdfrac_jax._jit import _LIGHT_OPTIONS, dispatch_jit
-from pdfrac_jax._run import _frame
 
 FIELDS = ("u", "v", "damage", "W", "Z")
 
@@ -25,11 +23,13 @@ def _broken_state(dtype):
 
 @pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
 def test_light_frame_program_equals_the_default_one(dtype):
-    if jax.default_backend() not in _LIGHT_OPTIONS:
-        pytest.skip("no light options for this backend")
+    if jax.default_backend() != "cpu":
+        pytest.skip("light compile options are set for the CPU only")
     sim, state = _broken_state(dtype)
-    light = jax.device_get(dispatch_jit(_frame, light=True)(sim, state, FIELDS, True))
-    plain = jax.device_get(dispatch_jit(_frame)(sim, state, FIELDS, True))
+    # Called at the top level, compute_frame compiles with the light options; inside a
+    # jit it is inlined into that program, compiled with XLA's defaults.
+    light = jax.device_get(pf.compute_frame(sim, state, FIELDS))
+    plain = jax.device_get(jax.jit(lambda s, st: pf.compute_frame(s, st, FIELDS))(sim, state))
     # Bit-identical on the development machine; the tolerance allows another summation
     # order on another CPU (sums over ~1e3 nodes and 1e4 bonds), nothing more.
     rtol = 1e-4 if dtype == jnp.float32 else 1e-12

@@ -14,9 +14,11 @@ def _run(name):
     data["output"] = {"every": 10e-6, "fields": ["damage"]}
     scene = pf.Scene.from_dict(data)
     sol = pf.run_scene(scene)
-    sim, _ = scene.build()
+    sim = scene.build().simulation
     x, y = sim.lattice.coordinates()
-    hist = pf.crack_history(sol.fields["damage"], sol.field_times["damage"], x, y, start_x=0.24)
+    hist = pf.analysis.crack_history(
+        sol.fields["damage"], sol.field_times["damage"], x, y, start_x=0.24
+    )
     e = sol.energies
     return hist, np.max(np.abs(e["residual"])) / e["external_work"][-1], e
 
@@ -28,7 +30,7 @@ def test_straight_crack_at_02e9():
     assert len(tips) == 1 and abs(tips[0, 1] - 0.24) < 0.005 and tips[0, 0] > 0.7
     assert residual < 5e-3
     # Griffith: the failure energy is Gc times the grown length, up to the lattice's Gc error.
-    ratio = pf.griffith_ratio(e["failure"][-1], 135.0, hist.length[-1])
+    ratio = pf.analysis.griffith_ratio(e["failure"][-1], 135.0, hist.length[-1])
     assert 0.85 < ratio < 1.05
 
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import pdfrac_jax as pf
-from pdfrac_jax._job import BUILTIN_SCENES, describe, load_scene, run_scene
-from pdfrac_jax._scene import Scene
+from pdfrac_jax import Scene, describe, load_scene, run_scene
+from pdfrac_jax.scene import BUILTIN_SCENES
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -33,18 +33,14 @@ def test_toml_round_trip(name):
     assert again.to_toml() == scene.to_toml()
 
 
-def test_examples_hold_the_builtin_scenes():
-    for name in BUILTIN_SCENES:
-        example = Scene.from_toml(str(ROOT / "examples" / f"{name}.toml"))
-        assert example == load_scene(name)
-
-
 def test_paper_scene_contents():
     scene = load_scene("paper_branching")
-    sim, info = scene.build()
-    assert sim.lattice.shape == (480, 240)
-    assert info["dt"] == 5e-7 and info["dt_limit"] == pytest.approx(5.36e-7, rel=2e-3)
-    assert info["n_steps"] == 1800
+    setup = scene.build()
+    sim = setup.simulation
+    assert isinstance(setup, pf.Setup) and setup.scene == scene
+    assert sim.lattice.shape == (480, 240) and setup.points.shape == (480, 240, 2)
+    assert setup.dt == 5e-7 and setup.dt_limit == pytest.approx(5.36e-7, rel=2e-3)
+    assert setup.n_steps == 1800 and setup.saveat.steps[-1] == 1800
     loads = [np.asarray(load.field) for load in sim.loads]
     rows_top = np.nonzero(loads[0][1].any(axis=0))[0]
     rows_bottom = np.nonzero(loads[1][1].any(axis=0))[0]
@@ -93,7 +89,7 @@ def test_unknown_key_gets_a_suggestion():
 def test_hdf5_and_xdmf_contents(tmp_path):
     scene = _small(time__end=10e-6, output__every=5e-6)
     path = tmp_path / "run.h5"
-    sol = run_scene(scene, str(path), version=pf.__version__)
+    sol = run_scene(scene, str(path))
     with h5py.File(path) as f:
         assert f.attrs["version"] == pf.__version__
         assert Scene.from_toml(f["scene"][()].decode()) == scene
@@ -130,7 +126,7 @@ def test_describe_reports_sizes():
 
 
 def test_cli_run_and_info(tmp_path, capsys):
-    from pdfrac_jax._cli import main
+    from pdfrac_jax.cli import main
 
     toml = tmp_path / "tiny.toml"
     toml.write_text(_small(time__end=4e-6, output__every=2e-6).to_toml())
@@ -153,7 +149,7 @@ def test_cli_run_fills_the_compile_cache_and_reuses_it(tmp_path):
     toml = tmp_path / "tiny.toml"
     toml.write_text(_small(time__end=4e-6, output__every=2e-6).to_toml())
     cache = tmp_path / "cache"
-    cmd = [sys.executable, "-m", "pdfrac_jax._cli", "run", str(toml), "-q"]
+    cmd = [sys.executable, "-m", "pdfrac_jax", "run", str(toml), "-q"]
     cmd += ["-o", str(tmp_path / "a.h5"), "--compile-cache", str(cache)]
     subprocess.run(cmd, check=True, capture_output=True)
     entries = sorted(p.name for p in cache.iterdir())
@@ -173,8 +169,8 @@ def test_three_dimensional_scene_is_refused_with_the_way_forward():
 
 
 def test_geometry_union_and_difference():
-    ring = pf.Difference(pf.Circle((0.0, 0.0), 1.0), pf.Circle((0.0, 0.0), 0.5))
-    shape = pf.Union(ring, pf.Rectangle((2.0, -0.1), (3.0, 0.1)))
+    ring = pf.ShapeDifference(pf.Circle((0.0, 0.0), 1.0), pf.Circle((0.0, 0.0), 0.5))
+    shape = pf.ShapeUnion(ring, pf.Rectangle((2.0, -0.1), (3.0, 0.1)))
     pts = np.array([[0.0, 0.0], [0.75, 0.0], [1.2, 0.0], [2.5, 0.0], [2.5, 0.5]])
     assert list(shape.contains(pts)) == [False, True, False, True, False]
     lo, hi = shape.bounds()
@@ -183,11 +179,9 @@ def test_geometry_union_and_difference():
 
 def test_initial_conditions_from_toml():
     scene = _small(initial={"velocity": [1.5, -0.5], "displacement_gradient": [[1e-5, 0], [0, 0]]})
-    sim, info = scene.build()
-    u0, v0 = scene.initial_fields(info["points"])
-    state = pf.initial_state(sim, u0, v0)
+    state = scene.build().state
     np.testing.assert_allclose(np.asarray(state.v[:, 10, 10]), [1.5, -0.5])
-    x = info["points"][..., 0]
+    x = scene.build().points[..., 0]
     np.testing.assert_allclose(np.asarray(state.u[0]), 1e-5 * x, rtol=1e-6)
     assert Scene.from_toml(scene.to_toml()) == scene
 
@@ -216,3 +210,81 @@ def test_extra_save_schedule(tmp_path):
     assert sol.fields == {} and sol.field_times == {}
     np.testing.assert_allclose(memory.field_times["damage"], t_d)
     assert memory.fields["u"].shape == (len(t_u), 2, 100, 50)
+
+
+@pytest.mark.parametrize(
+    "change, pattern",
+    [
+        (dict(time__end=True), r"^time.end = true is not a number"),
+        (dict(grid__spacing=True), r"^grid.spacing = true is not a number"),
+        (dict(material__density="2440"), r'^material.density = "2440" is not a number'),
+        (dict(output__energies="no"), r'^output.energies = "no" is not true or false'),
+        (dict(time__allow_unstable_dt="no"), r"^time.allow_unstable_dt = \"no\" is not true or"),
+        (dict(time__check_every="10"), r'^time.check_every = "10" is not an integer'),
+        (dict(time__check_every=1.5), r"^time.check_every = 1.5 is not an integer"),
+        (dict(output__fields="damage"), r'^output.fields = "damage" is not a list of strings'),
+        (dict(output__energies=1), r"^output.energies = 1 is not true or false"),
+        (
+            dict(model__influence_exponents=[1.0, 1.0, 1.0]),
+            r"^model.influence_exponents = \[1.0, 1.0, 1.0\] is not a list of 2 numbers",
+        ),
+        (dict(initial={"velocity": [1.0, 0.0, 0.0]}), r"initial.velocity .* needs 2 components"),
+        (
+            dict(initial={"displacement_gradient": [[1e-5, 0.0]]}),
+            r"initial.displacement_gradient .* must be a 2 x 2 matrix",
+        ),
+        (dict(initial={"velocity": [float("nan"), 0.0]}), r"initial.velocity = \[nan, 0.0\] must"),
+        (dict(title=3), r"^title = 3 is not a string"),
+        (dict(grid=[0.002]), r"^grid = \[0.002\] is not a table"),
+    ],
+)
+def test_wrong_types_are_refused_with_key_value_and_expectation(change, pattern):
+    with pytest.raises(pf.SceneError, match=pattern):
+        _small(**change)
+
+
+def test_type_errors_in_lists_of_tables_name_the_entry():
+    d = load_scene("small").to_dict()
+    d["load"][1]["force"] = [0.0, "big"]
+    with pytest.raises(pf.SceneError, match=r'^load\[1\].force\[1\] = "big" is not a number'):
+        Scene.from_dict(d)
+    d = load_scene("small").to_dict()
+    d["load"][0]["region"]["shape"] = "rectangel"
+    with pytest.raises(pf.SceneError, match=r"^load\[0\].region.shape = 'rectangel'.*'rectangle'"):
+        Scene.from_dict(d)
+    d = load_scene("small").to_dict()
+    d["load"][0]["time_function"] = "ramp"
+    del d["load"][0]["duration"]
+    with pytest.raises(pf.SceneError, match=r"^load\[0\].time_function = 'ramp' needs duration in"):
+        Scene.from_dict(d)
+
+
+def test_python_built_specs_are_checked_like_toml():
+    with pytest.raises(pf.SceneError, match="time.end = true is not a number"):
+        pf.scene.TimeSpec(end=True)
+    assert pf.scene.TimeSpec(end=1).end == 1  # an integer is a number
+
+
+def test_every_builtin_scene_is_one_file_printed_by_the_cli(capsys):
+    from pdfrac_jax.cli import main
+
+    assert main(["scene"]) == 0
+    listing = capsys.readouterr().out
+    assert all(name in listing for name in BUILTIN_SCENES)
+    for name in BUILTIN_SCENES:
+        assert main(["scene", name]) == 0
+        text = capsys.readouterr().out
+        assert text == pf.scene.builtin_scene_text(name) and "#" in text or name == "small"
+        assert Scene.from_toml(text) == load_scene(name)
+    assert not list((ROOT / "examples").glob("*.toml"))
+
+
+def test_registry_names_build_their_components():
+    d = load_scene("small").to_dict()
+    for name, entry in pf.scene.DEGRADATIONS.items():
+        d["model"] = {"degradation": name, "failure_integral": 1e-9}
+        law = Scene.from_dict(d).build().simulation.model.degradation
+        assert isinstance(law, pf.AbstractDegradation) and entry.component.__name__ in repr(law)
+    d["model"] = {"degradation": "instant_brake"}
+    with pytest.raises(pf.SceneError, match="Did you mean 'instant_break'"):
+        Scene.from_dict(d)

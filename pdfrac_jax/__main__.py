@@ -1,0 +1,7 @@
+"""`python -m pdfrac_jax` is the `pdfrac` command."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

@@ -1,0 +1,60 @@
+"""The interface of irreversible bond-degradation laws gamma (seed eqs. (dfs), (dfs2), k r_c).
+
+A law owns the per-bond history it needs (None, max r, or a time integral) next to
+the boolean `intact` mask held by the state. All thresholds are given as multiples
+of the potential's inflection r_c, so a law does not change when the material is
+recalibrated.
+"""
+
+import abc
+
+import equinox as eqx
+import jax.numpy as jnp
+from jaxtyping import Array, Bool, Float
+
+from .._errors import SceneError
+
+
+def smooth_cutoff(x):
+    """h(x): 1 for x <= 0, 0 for x >= 1, C^2 quintic in between (decreasing)."""
+    x = jnp.clip(x, 0.0, 1.0)
+    return 1.0 - x**3 * (10.0 - 15.0 * x + 6.0 * x * x)
+
+
+def check_ratio(name, value, lower, fix):
+    if not float(value) > lower:
+        raise SceneError(f"degradation.{name} = {value!r} must exceed {lower}; {fix}")
+
+
+class AbstractDegradation(eqx.Module):
+    """gamma(history) in [0, 1], non-increasing in time; gamma = 0 means broken."""
+
+    def init_history(self, r: Float[Array, "..."]) -> Float[Array, "..."] | None:
+        """History at t = 0 for the initial bond values r (None if the law keeps none)."""
+        return None
+
+    @abc.abstractmethod
+    def update(
+        self, intact: Bool[Array, "..."], history, r: Float[Array, "..."], r_c, dt
+    ) -> tuple[Bool[Array, "..."], Float[Array, "..."] | None]:
+        """New (intact, history) after the bonds reached r over a step dt."""
+
+    def gamma(self, intact: Bool[Array, "..."], history, r_c) -> Float[Array, "..."]:
+        """Degradation factor; the default is 1 for intact and 0 for broken bonds."""
+        return intact
+
+    def break_energy(self, potential) -> Float[Array, ""]:
+        """Energy (J/m^2, g's units) a bond takes with it when this law fails it.
+
+        The default, C^+, holds for laws that reach gamma = 0 only once g is on its plateau.
+        """
+        return potential.C_plus
+
+    def scaled(self, length, time) -> "AbstractDegradation":
+        """The law in units where lengths are divided by `length` (m) and times by `time`
+        (s); thresholds given in multiples of r_c need no change."""
+        return self
+
+    def history_unit(self, length, time):
+        """What the history is divided by in those units (the default: r, m^(1/2))."""
+        return length**0.5

@@ -1,0 +1,324 @@
+"""Velocity-Verlet time stepping of the bond-pair state, advanced by `lax.scan` under `jit`."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import lax
+from jaxtyping import Array, Float, Int
+
+from ._jit import dispatch_jit
+from ._lattice import Lattice
+from ._loads import BodyForce, body_force
+from ._model import (
+    Model,
+    bond_gamma,
+    bond_r,
+    elastic_energy,
+    force_density,
+    pair_energy_weight,
+)
+from ._state import State
+
+
+class Simulation(eqx.Module):
+    """A model on a lattice with loads and a time step dt (s): everything `step` needs.
+
+    Parameters are arrays inside the pytree, so a Simulation can be vmapped over
+    (say) C, beta, density or load amplitudes. `track_energy` (static) adds the
+    damage-energy and external-work sums to each step; without them the energy
+    residual is meaningless and `solve` skips its energy check.
+    """
+
+    model: Model
+    lattice: Lattice
+    loads: tuple[BodyForce, ...]
+    dt: Float[Array, ""]
+    track_energy: bool = eqx.field(static=True, default=True, kw_only=True)
+
+
+def step(sim: Simulation, state: State) -> State:
+    """One velocity-Verlet step with irreversible bond degradation.
+
+    v_half = v + dt/2 a;  u' = u + dt v_half;  history and gamma from r(u');
+    a' = (f(u', gamma') + b(t + dt)) / rho;  v' = v_half + dt/2 a'.
+    Energy removed by degradation in the step: sum 2 rho_eps V^2 (gamma - gamma') g(r(u')).
+    External work: V sum (b(t) + b(t + dt))/2 . (u' - u), exact for piecewise-constant b.
+    Both are added per node into the state's pending arrays (`advance` folds them into the
+    totals); the step itself reduces nothing and does not check finiteness (`fold` does).
+    """
+    model, lattice, dt = sim.model, sim.lattice, sim.dt
+    law = model.degradation
+    r_c = model.potential.critical_r
+    n_off = len(lattice.offsets)
+
+    v_half = state.v + 0.5 * dt * state.a
+    du = dt * v_half
+    u = state.u + du
+    # Bonds on the extended domain (grid + halo, no bonds in the halo): the force then
+    # reads reverse bonds by slicing instead of padding each bond array (-23% per step).
+    r = bond_r(lattice, u, extended=True)
+    intact_ext = lattice.pad(state.intact, fill=False)
+    history_ext = None if state.history is None else lattice.pad(state.history)
+    intact_k, history_k, gamma_new, slopes = [], [], [], []
+    # Energy released by degradation, per node (each half bond at its first node): the
+    # step reduces nothing; `advance` sums the pending arrays once per call (a reduction
+    # per step cost ~1.5 ms of a 4.3 ms float32 step on the paper grid).
+    released = jnp.zeros(lattice.shape, u.dtype)
+    w = pair_energy_weight(model, lattice)
+    for k in range(n_off):
+        hist_old = None if history_ext is None else history_ext[k]
+        ok, hist = law.update(intact_ext[k], hist_old, r[k], r_c, dt)
+        gam = law.gamma(ok, hist, r_c).astype(u.dtype)
+        if sim.track_energy:
+            energy, slope = model.potential.g_and_dg(r[k])
+            gam_old = law.gamma(intact_ext[k], hist_old, r_c).astype(u.dtype)
+            released = released + lattice.interior(w[k] * (gam_old - gam) * energy)
+        else:
+            slope = model.potential.dg(r[k])
+        slopes.append(slope)
+        intact_k.append(lattice.interior(ok))
+        history_k.append(None if hist is None else lattice.interior(hist))
+        gamma_new.append(gam)
+    t_new = state.time + dt
+    b_new = body_force(sim.loads, t_new, u)
+    a = (force_density(model, lattice, r, gamma_new, slopes) + b_new) * (1.0 / model.density)
+    a = jnp.where(lattice.material, a, 0.0)
+    v = v_half + 0.5 * dt * a
+
+    pending_work = state.pending_external_work
+    pending_damage = state.pending_damage_energy
+    if sim.track_energy:
+        b_old = body_force(sim.loads, state.time, u)
+        power = 0.5 * (b_old + b_new) * du
+        # Components added one by one: jnp.sum(axis=0) becomes a YNNPACK reduction on
+        # CPU that took 1.8 ms/step on the paper grid; this stays in a loop fusion.
+        work = lattice.node_volume() * sum(power[c] for c in range(lattice.dim))
+        pending_work = pending_work + work
+        pending_damage = pending_damage + released
+    return eqx.tree_at(
+        lambda s: (
+            s.u,
+            s.v,
+            s.a,
+            s.intact,
+            s.history,
+            s.time,
+            s.step,
+            s.pending_external_work,
+            s.pending_damage_energy,
+        ),
+        state,
+        (
+            u,
+            v,
+            a,
+            jnp.stack(intact_k),
+            None if state.history is None else jnp.stack(history_k),
+            t_new,
+            state.step + 1,
+            pending_work,
+            pending_damage,
+        ),
+        is_leaf=lambda x: x is None,
+    )
+
+
+def _is_finite(state: State):
+    # One reduction per field: a NaN or inf anywhere makes the sum non-finite.
+    return jnp.isfinite(jnp.sum(state.u)) & jnp.isfinite(jnp.sum(state.v))
+
+
+def fold(state: State) -> State:
+    """Sum the pending per-node energy contributions into the totals and check finiteness.
+
+    One reduction per field per call instead of per step. A NaN or inf in u or v makes
+    its sum non-finite (and, once there, stays: u' = u + dt v_half); the step at which
+    it was found is recorded in nonfinite_step.
+    """
+    nonfinite_step = jnp.where(
+        (state.nonfinite_step < 0) & ~_is_finite(state), state.step, state.nonfinite_step
+    )
+    return eqx.tree_at(
+        lambda s: (
+            s.external_work,
+            s.damage_energy,
+            s.pending_external_work,
+            s.pending_damage_energy,
+            s.nonfinite_step,
+        ),
+        state,
+        (
+            state.external_work + jnp.sum(state.pending_external_work),
+            state.damage_energy + jnp.sum(state.pending_damage_energy),
+            jnp.zeros_like(state.pending_external_work),
+            jnp.zeros_like(state.pending_damage_energy),
+            nonfinite_step.astype(state.nonfinite_step.dtype),
+        ),
+    )
+
+
+def _scan_steps(sim: Simulation, state: State, n_steps: int) -> State:
+    """`n_steps` velocity-Verlet steps by `lax.scan`, jit-compiled, then `fold`.
+
+    Arguments:
+        sim: the Simulation.
+        state: the State to start from (left intact).
+        n_steps: number of steps (static: each new value compiles once).
+
+    Returns:
+        The State after n_steps, as soon as the work is queued (JAX's asynchronous
+        dispatch); reading a value of it, or `jax.block_until_ready`, waits for it. A
+        non-finite state is recorded in `nonfinite_step`, not raised (see `solve`).
+    """
+
+    def body(s, _):
+        return step(sim, s), None
+
+    out, _ = lax.scan(body, state, None, length=n_steps)
+    return fold(out)
+
+
+# The same with the old state's buffers given to the new one (no copy per call).
+advance_donated = eqx.filter_jit(_scan_steps, donate="all-except-first")
+
+
+advance = dispatch_jit(_scan_steps)
+
+
+@dispatch_jit(light=True)
+def first_nonfinite_step(sim: Simulation, state: State, n_steps: int) -> Int[Array, ""]:
+    """Re-run n_steps from `state`, checking every step: the first step (as state.step
+    counts) whose u or v is not finite, or -1. `solve` calls it only after `advance`
+    found a non-finite state, to name the step exactly."""
+
+    def body(carry, _):
+        s, first = carry
+        s = step(sim, s)
+        first = jnp.where((first < 0) & ~_is_finite(s), s.step, first)
+        return (s, first), None
+
+    (_, first), _ = lax.scan(body, (state, jnp.asarray(-1, jnp.int32)), None, length=n_steps)
+    return first
+
+
+def kinetic_energy(sim: Simulation, state: State) -> Float[Array, ""]:
+    """K = sum_x rho |v|^2 / 2 V."""
+    return 0.5 * sim.model.density * sim.lattice.node_volume() * jnp.sum(state.v**2)
+
+
+def energies(sim: Simulation, state: State) -> dict[str, Float[Array, ""]]:
+    """The energies of a state (J/m in 2D, J in 3D).
+
+    Returns:
+        {kinetic, elastic, damage (removed by degradation), external_work, residual}, with
+        residual = K + E + D - W_ext - (K + E + D)(t = 0): zero for exact dynamics.
+    """
+    K = kinetic_energy(sim, state)
+    E = elastic_energy(sim.model, sim.lattice, state.u, state.intact, state.history)
+    D = state.damage_energy + jnp.sum(state.pending_damage_energy)
+    W = state.external_work + jnp.sum(state.pending_external_work)
+    return dict(
+        kinetic=K,
+        elastic=E,
+        damage=D,
+        external_work=W,
+        residual=K + E + D - W - state.reference_energy,
+    )
+
+
+def _initial_field(x, shape, dtype):
+    # Host input stays on the host (NumPy converts it): an eager jnp op would compile a
+    # program of its own. JAX arrays and tracers (initial_state under vmap) stay in JAX.
+    if x is None:
+        return np.zeros(shape, dtype)
+    if isinstance(x, jax.Array):
+        return jnp.asarray(x, dtype)
+    return np.asarray(x, dtype)
+
+
+def initial_state(
+    sim: Simulation,
+    displacement: Float[Array, "dim *grid"] | None = None,
+    velocity: Float[Array, "dim *grid"] | None = None,
+) -> State:
+    """The state at t = 0: pre-crack bonds removed, the acceleration from the forces.
+
+    Arguments:
+        sim: the Simulation.
+        displacement: u0 (m), [d, *grid] (default zero).
+        velocity: v0 (m/s), [d, *grid] (default zero).
+
+    Returns:
+        The State. Bonds already past the degradation threshold at t = 0 are failed by
+        the law's first update, and their energy is excluded from the reference energy
+        (they never held it).
+
+    Raises:
+        ValueError: u0 or v0 of the wrong shape.
+    """
+    lattice = sim.lattice
+    dtype = lattice.spacing.dtype
+    shape = (lattice.dim,) + lattice.shape
+    u, v = (_initial_field(x, shape, dtype) for x in (displacement, velocity))
+    if u.shape != shape or v.shape != shape:
+        raise ValueError(
+            f"initial displacement/velocity must have shape {shape} (components first), "
+            f"got {u.shape} and {v.shape}."
+        )
+    return _initial_state(sim, u, v)
+
+
+@dispatch_jit(light=True)
+def _initial_state(sim: Simulation, u, v) -> State:
+    lattice, model = sim.lattice, sim.model
+    dtype = lattice.spacing.dtype
+    mask = lattice.material
+    u = jnp.where(mask, u, 0.0)
+    v = jnp.where(mask, v, 0.0)
+    r = bond_r(lattice, u)
+    law = model.degradation
+    r_c = model.potential.critical_r
+    history0 = law.init_history(jnp.stack(r))
+    intact, history = [], []
+    for k in range(len(r)):
+        ok, hist = law.update(
+            lattice.intact0[k], None if history0 is None else history0[k], r[k], r_c, sim.dt
+        )
+        intact.append(ok)
+        history.append(hist)
+    intact = jnp.stack(intact)
+    history = None if history0 is None else jnp.stack(history)
+    gamma = bond_gamma(model, lattice, intact, history)
+    b0 = body_force(sim.loads, jnp.zeros((), dtype), u)
+    a = jnp.where(mask, (force_density(model, lattice, r, gamma) + b0) / model.density, 0.0)
+    state = State(
+        u=u,
+        v=v,
+        a=a,
+        intact=intact,
+        history=history,
+        time=jnp.zeros((), dtype),
+        step=jnp.zeros((), jnp.int32),
+        external_work=jnp.zeros((), dtype),
+        damage_energy=jnp.zeros((), dtype),
+        pending_external_work=jnp.zeros(lattice.shape, dtype),
+        pending_damage_energy=jnp.zeros(lattice.shape, dtype),
+        reference_energy=jnp.zeros((), dtype),
+        nonfinite_step=jnp.asarray(-1, jnp.int32),
+    )
+    e = energies(sim, state)
+    return eqx.tree_at(lambda s: s.reference_energy, state, e["kinetic"] + e["elastic"])
+
+
+def check_finite(state: State) -> State:
+    """Inside jit: raise (via `eqx.error_if`) if the state has become non-finite.
+
+    It reads `nonfinite_step`, which `advance` sets at the end of each call (`fold`).
+    """
+    return eqx.error_if(
+        state,
+        state.nonfinite_step >= 0,
+        "pdfrac_jax: the state became non-finite (NaN/inf); the time step is probably above "
+        "the stability limit (see stable_time_step) or the load is far too large.",
+    )

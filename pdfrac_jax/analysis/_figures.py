@@ -1,0 +1,259 @@
+"""The seed's section-9 figures and crack read-outs from a run's HDF5 file (needs matplotlib).
+
+`write_figures(run.h5, out_dir)` writes PNGs: crack path (last frame), u_y at 450 and
+700 us, contour lines of W and of Z (0 <= Z <= 1) around the tip(s) at two times
+(450/700 us for a straight crack, 500/600 us when the crack branches, as in the seed),
+energies versus time, and tip position and speed versus time; it returns a summary
+(branching, tip speeds, W-peak distances, Griffith ratio) that `pdfrac figures` prints.
+"""
+
+import os
+
+import numpy as np
+
+from .._fields import FIELDS
+from .._runfile import RunData, read_run
+from ..scene import Scene
+from ._cracks import crack_history, crack_length, energy_density_peak, griffith_ratio
+
+
+def rayleigh_speed(c_p: float, c_s: float) -> float:
+    """Root of (2 - xi^2)^2 = 4 sqrt(1 - xi^2 c_s^2/c_p^2) sqrt(1 - xi^2), times c_s (m/s)."""
+    k = (c_s / c_p) ** 2
+
+    def f(xi):
+        return (2 - xi**2) ** 2 - 4 * np.sqrt(1 - k * xi**2) * np.sqrt(1 - xi**2)
+
+    lo, hi = 0.5, 1.0 - 1e-12
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if f(lo) * f(mid) > 0 else (lo, mid)
+    return 0.5 * (lo + hi) * c_s
+
+
+def _nearest(times, t):
+    return int(np.argmin(np.abs(np.asarray(times) - t)))
+
+
+def analyse(run: RunData, speed_window: int = 5) -> dict:
+    """Crack history, W peaks at the W frames, Griffith ratio, wave speeds of the scene."""
+    scene = Scene.from_toml(run.scene_toml)
+    notch_tip = max(
+        (max((c.start, c.end), key=lambda q: q[0]) for c in scene.precrack),
+        default=(run.x[0], run.y[len(run.y) // 2]),
+        key=lambda q: q[0],
+    )
+    notch_end = notch_tip[0]
+    hist = crack_history(
+        run.fields["damage"],
+        run.field_times["damage"],
+        run.x,
+        run.y,
+        start_x=notch_end,
+        speed_window=speed_window,
+    )
+    peaks = []
+    if "W" in run.fields:
+        for t, W in zip(run.field_times["W"], run.fields["W"], strict=True):
+            if not np.max(W) > 0:  # unloaded frame: no peak to speak of
+                continue
+            i = _nearest(hist.times, t)
+            # Before the crack grows, the notch tip is the tip.
+            grown = bool(len(hist.tips[i]))
+            tips = hist.tips[i] if grown else np.asarray([notch_tip], dtype=float)
+            point, dist, ahead = energy_density_peak(W, run.fields["damage"][i], run.x, run.y, tips)
+            peaks.append(
+                dict(
+                    time=float(t),
+                    tips=tips.tolist(),
+                    peak=point,
+                    distance=dist,
+                    ahead=ahead,
+                    grown=grown,
+                )
+            )
+    material = scene.material
+    mu = material.shear(2)
+    rho = material.density
+    c_s, c_p = np.sqrt(mu / rho), np.sqrt(3 * mu / rho)  # bond-based 2D: lambda = mu
+    c_r = rayleigh_speed(c_p, c_s)
+    length = crack_length(hist.paths[-1], notch_end)
+    griffith = None
+    if length > 0 and "failure" in run.energies:
+        griffith = griffith_ratio(run.energies["failure"][-1], material.fracture_energy, length)
+    growing = np.isfinite(hist.tip_speed[:, 0]) & (hist.tip_speed[:, 0] > 0)
+    return dict(
+        history=hist,
+        peaks=peaks,
+        rayleigh_speed=c_r,
+        notch_end=notch_end,
+        notch_tip=tuple(float(c) for c in notch_tip),
+        final_length=length,
+        griffith_ratio=griffith,
+        mean_speed=float(np.nanmean(hist.tip_speed[growing])) if growing.any() else None,
+        max_speed=float(np.nanmax(hist.tip_speed)) if growing.any() else None,
+    )
+
+
+def _figure_times(result) -> tuple[float, float]:
+    return (500e-6, 600e-6) if result["history"].branching_time is not None else (450e-6, 700e-6)
+
+
+def write_figures(path: str, out_dir: str, *, contour_times=None, dpi: int = 110) -> dict:
+    """Write the PNGs into out_dir and return the analysis summary (see `analyse`)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    run = read_run(path)
+    result = analyse(run)
+    hist = result["history"]
+    os.makedirs(out_dir, exist_ok=True)
+    extent = [run.x[0], run.x[-1], run.y[0], run.y[-1]]
+    written = []
+
+    def save(fig, name):
+        fig.savefig(os.path.join(out_dir, name), dpi=dpi, bbox_inches="tight")
+        plt.close(fig)
+        written.append(name)
+
+    # Crack path at the last damage frame.
+    fig, ax = plt.subplots(figsize=(8, 4.4))
+    ax.imshow(
+        run.fields["damage"][-1].T, origin="lower", extent=extent, cmap="Greys", vmin=0, vmax=1
+    )
+    for p in hist.paths[-1]:
+        ax.plot(p.points[:, 0], p.points[:, 1], "r-", lw=1.2)
+    ax.set(
+        xlabel="x (m)",
+        ylabel="y (m)",
+        title=f"crack path at {hist.times[-1] * 1e6:.0f} us (damage, traced path in red)",
+    )
+    save(fig, "crack_path.png")
+
+    if "u" in run.fields:
+        for t in (450e-6, 700e-6):
+            i = _nearest(run.field_times["u"], t)
+            fig, ax = plt.subplots(figsize=(8, 4.4))
+            im = ax.imshow(
+                run.fields["u"][i, 1].T * 1e3, origin="lower", extent=extent, cmap="RdBu_r"
+            )
+            fig.colorbar(im, ax=ax, label="u_y (mm)")
+            ax.set(
+                xlabel="x (m)",
+                ylabel="y (m)",
+                title=f"u_y at {run.field_times['u'][i] * 1e6:.0f} us",
+            )
+            save(fig, f"uy_{run.field_times['u'][i] * 1e6:.0f}us.png")
+
+    for t in contour_times or _figure_times(result):
+        for name in ("W", "Z"):
+            if name not in run.fields:
+                continue
+            i = _nearest(run.field_times[name], t)
+            tf = run.field_times[name][i]
+            tips = hist.tips[_nearest(hist.times, tf)]
+            centre = tips.mean(axis=0) if len(tips) else np.asarray(result["notch_tip"])
+            half = 0.06 + (np.ptp(tips[:, 1]) / 2 if len(tips) > 1 else 0)
+            xs = (run.x > centre[0] - half) & (run.x < centre[0] + half)
+            ys = (run.y > centre[1] - half) & (run.y < centre[1] + half)
+            field = run.fields[name][i][np.ix_(xs, ys)].T
+            damage = run.fields["damage"][_nearest(hist.times, tf)][np.ix_(xs, ys)].T
+            fig, ax = plt.subplots(figsize=(6, 5.5))
+            ax.imshow(
+                damage,
+                origin="lower",
+                cmap="Greys",
+                vmin=0,
+                vmax=1,
+                extent=[run.x[xs][0], run.x[xs][-1], run.y[ys][0], run.y[ys][-1]],
+            )
+            if name == "Z":
+                levels = np.linspace(0.0, 1.0, 11)
+                field = np.where(damage > 0.3, np.nan, field)
+            else:
+                intact = np.where(damage < 1e-6, field, np.nan)
+                top = np.nanmax(intact) if np.isfinite(intact).any() else 1.0
+                levels = top * np.linspace(0.05, 1.0, 12)
+            cs = ax.contour(run.x[xs], run.y[ys], field, levels=levels, cmap="viridis")
+            fig.colorbar(
+                cs, ax=ax, label=f"{name}: {FIELDS[name].description} ({FIELDS[name].units})"
+            )
+            if len(tips):
+                ax.plot(tips[:, 0], tips[:, 1], "r^", ms=8, label="tip")
+            if name == "W":
+                peak = next((p for p in result["peaks"] if p["time"] == tf), None)
+                if peak:
+                    ax.plot(*peak["peak"], "k*", ms=12, label="max W (intact)")
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(loc="lower left", fontsize=8)
+            ax.set(
+                xlabel="x (m)",
+                ylabel="y (m)",
+                aspect="equal",
+                title=f"{name} contours at {tf * 1e6:.0f} us",
+            )
+            save(fig, f"{name}_contours_{tf * 1e6:.0f}us.png")
+
+    e = run.energies
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for k, label in [
+        ("kinetic", "K"),
+        ("elastic", "E"),
+        ("damage", "D"),
+        ("external_work", "W_ext"),
+        ("residual", "residual"),
+        ("failure", "F (seed)"),
+    ]:
+        ax.plot(run.times * 1e6, e[k], label=label)
+    ax.set(xlabel="t (us)", ylabel="energy per unit thickness (J/m)", title="energies")
+    ax.legend()
+    save(fig, "energies.png")
+
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+    for k in range(hist.tip_x.shape[1]):
+        a1.plot(hist.times * 1e6, hist.tip_x[:, k], ".-", ms=3, label=f"tip {k} x")
+        a1.plot(hist.times * 1e6, hist.tip_y[:, k], ":", label=f"tip {k} y")
+        a2.plot(hist.times * 1e6, hist.tip_speed[:, k], ".-", ms=3, label=f"tip {k}")
+    if hist.branching_time is not None:
+        for a in (a1, a2):
+            a.axvline(hist.branching_time * 1e6, color="k", lw=0.8, ls="--")
+    c_r = result["rayleigh_speed"]
+    a2.axhline(c_r, color="gray", lw=0.8)
+    a2.text(hist.times[0] * 1e6, c_r, f" c_R = {c_r:.0f} m/s", va="bottom", fontsize=8)
+    a1.set(ylabel="tip position (m)", title="crack tips")
+    a2.set(xlabel="t (us)", ylabel=f"tip speed (m/s), {hist.speed_window}-frame fit")
+    a1.legend(fontsize=7)
+    a2.legend(fontsize=7)
+    save(fig, "tips.png")
+    result["written"] = written
+    return result
+
+
+def summary_lines(result: dict) -> list[str]:
+    hist = result["history"]
+    c_r = result["rayleigh_speed"]
+    lines = []
+    if hist.branching_time is not None:
+        bx, by = hist.branching_point or (float("nan"), float("nan"))
+        lines.append(f"branching: t = {hist.branching_time * 1e6:.0f} us at ({bx:.3f}, {by:.3f}) m")
+    else:
+        lines.append("branching: none")
+    if result["mean_speed"] is not None:
+        lines.append(
+            f"tip speed: mean {result['mean_speed']:.0f} m/s "
+            f"({result['mean_speed'] / c_r:.2f} c_R), max {result['max_speed']:.0f} m/s "
+            f"({result['max_speed'] / c_r:.2f} c_R); c_R = {c_r:.0f} m/s"
+        )
+    lines.append(f"grown crack length: {result['final_length']:.3f} m")
+    if result["griffith_ratio"] is not None:
+        lines.append(f"Griffith ratio F / (Gc L): {result['griffith_ratio']:.3f}")
+    for p in result["peaks"]:
+        tip = "tip" if p["grown"] else "notch tip (no growth yet)"
+        lines.append(
+            f"W peak at {p['time'] * 1e6:4.0f} us: ({p['peak'][0]:.3f}, {p['peak'][1]:.3f}) m, "
+            f"{p['distance'] * 1e3:.1f} mm from the nearest {tip}, "
+            f"{'ahead of' if p['ahead'] else 'behind'} it"
+        )
+    return lines

@@ -1,0 +1,198 @@
+"""The `pdfrac` command: run a scene, or describe its size and cost."""
+
+import argparse
+import os
+import sys
+
+import jax
+
+
+def _enable_precision(scene_arg):
+    # float64 scenes need 64-bit JAX, which must be switched on before any array exists.
+    from .scene import load_scene
+
+    scene = load_scene(scene_arg)
+    if scene.precision == "float64":
+        jax.config.update("jax_enable_x64", True)
+    return scene
+
+
+def _default_compile_cache() -> str:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.environ.get("PDFRAC_COMPILE_CACHE", os.path.join(base, "pdfrac_jax", "xla"))
+
+
+def _enable_compile_cache(path: str) -> None:
+    # JAX's persistent cache: a rerun of a scene of the same size and precision loads its
+    # compiled steps and frames (~2.5 s on the paper grid) instead of compiling them.
+    if path and path != "off":
+        jax.config.update("jax_compilation_cache_dir", path)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+
+
+def _cmd_run(args) -> int:
+    from ._jobs import run_scene
+
+    _enable_compile_cache(args.compile_cache)
+    scene = _enable_precision(args.scene)
+    output = args.output or "pdfrac_out.h5"
+    print(
+        f"pdfrac run: {scene.title or args.scene or 'default scene'} -> {output}", file=sys.stderr
+    )
+    sol = run_scene(scene, output, progress=not args.quiet)
+    n = int(sol.state.step)
+    print(
+        f"done: {n} steps in {sol.wall_time:.2f} s wall ({sol.compile_time:.2f} s in chunks that "
+        f"compiled), {sol.ms_per_step:.2f} ms/step steady; frames in {output}",
+        file=sys.stderr,
+    )
+    return 0
+
+
+def _cmd_info(args) -> int:
+    from ._jobs import describe
+
+    scene = _enable_precision(args.scene)
+    info = describe(scene, timing_steps=0 if args.no_timing else 20)
+    print(f"scene:            {info['title']}")
+    print(
+        f"grid:             {' x '.join(map(str, info['grid']))} "
+        f"(m = eps/h = {info['horizon_ratio']:.3g}, {info['offsets']} half offsets)"
+    )
+    print(f"material nodes:   {info['nodes']}")
+    print(f"intact bonds:     {info['bonds']} (unordered, at t = 0)")
+    print(
+        f"memory:           state {info['state_bytes'] / 2**20:.1f} MiB + static "
+        f"{info['static_bytes'] / 2**20:.1f} MiB ({info['bytes_per_node']:.0f} B/node)"
+    )
+    print(
+        f"dt:               {info['dt']:.4g} s (stability limit {info['dt_limit']:.4g} s, "
+        f"{100 * info['dt'] / info['dt_limit']:.0f}%)"
+    )
+    print(f"steps:            {info['n_steps']}")
+    if "ms_per_step" in info:
+        print(f"compile:          {info['compile_s']:.2f} s (20 steps)")
+        print(f"time per step:    {info['ms_per_step']:.2f} ms")
+        print(f"estimated run:    {info['estimated_run_s']:.1f} s (without saves)")
+    return 0
+
+
+def _cmd_calibrate(args) -> int:
+    # Calibration is cheap and wants float64 to resolve 1e-4 relative targets.
+    jax.config.update("jax_enable_x64", True)
+    from .calibrate import CalibrationTarget, run_calibration
+
+    target = CalibrationTarget.from_toml(args.target)
+    result, fragment, report = run_calibration(target)
+    out = args.output or os.path.splitext(args.target)[0] + "_fit.toml"
+    with open(out, "w") as f:
+        f.write(fragment)
+    with open(os.path.splitext(out)[0] + "_report.txt", "w") as f:
+        f.write(report + "\n")
+    print(report)
+    print(f"scene fragment: {out}")
+    return 0
+
+
+def _cmd_bench(args) -> int:
+    from .bench import bench, bench_chunks, bench_paper_run
+
+    if args.chunk_sweep:
+        bench_chunks()
+        return 0
+    if args.paper_run:
+        bench_paper_run(repeats=args.repeats)
+        return 0
+    bench(
+        grids=tuple(args.grids.split(",")),
+        precisions=tuple(args.precisions.split(",")),
+        steps=args.steps,
+        repeats=args.repeats,
+    )
+    return 0
+
+
+def _cmd_figures(args) -> int:
+    from .analysis import summary_lines, write_figures
+
+    out_dir = args.output or os.path.splitext(args.run)[0] + "_figures"
+    times = [float(t) for t in args.times.split(",")] if args.times else None
+    result = write_figures(args.run, out_dir, contour_times=times)
+    for line in summary_lines(result):
+        print(line)
+    print(f"wrote {len(result['written'])} figures to {out_dir}/")
+    return 0
+
+
+def _cmd_scene(args) -> int:
+    from .scene import BUILTIN_SCENES, builtin_scene_text, load_scene
+
+    if args.name is None:
+        for name in BUILTIN_SCENES:
+            print(f"{name:16s} {load_scene(name).title}")
+        return 0
+    sys.stdout.write(builtin_scene_text(args.name))
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="pdfrac", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("run", help="run a scene (default: the paper's branching plate)")
+    p.add_argument("scene", nargs="?", help="built-in scene name or TOML file")
+    p.add_argument("-o", "--output", help="HDF5 output file (default pdfrac_out.h5)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress line")
+    p.add_argument(
+        "--compile-cache",
+        default=_default_compile_cache(),
+        metavar="DIR",
+        help="persistent XLA compilation cache, 'off' for none (default $PDFRAC_COMPILE_CACHE "
+        "or ~/.cache/pdfrac_jax/xla)",
+    )
+    p.set_defaults(func=_cmd_run)
+    p = sub.add_parser(
+        "scene", help="list the built-in scenes, or print one as TOML to edit (> my.toml)"
+    )
+    p.add_argument("name", nargs="?", help="a built-in scene")
+    p.set_defaults(func=_cmd_scene)
+    p = sub.add_parser("info", help="nodes, bonds, memory, dt limit, estimated run time")
+    p.add_argument("scene", nargs="?", help="built-in scene name or TOML file")
+    p.add_argument("--no-timing", action="store_true", help="skip the 20-step timing")
+    p.set_defaults(func=_cmd_info)
+    p = sub.add_parser("calibrate", help="fit C, beta and J to a material on a lattice")
+    p.add_argument("target", help="calibration target TOML (see calibration/)")
+    p.add_argument("-o", "--output", help="scene fragment to write (default TARGET_fit.toml)")
+    p.set_defaults(func=_cmd_calibrate)
+    p = sub.add_parser("bench", help="time the full step (JAX vs a NumPy baseline)")
+    p.add_argument("--grids", default="30k,115k,460k", help="any of 30k, 115k, 460k")
+    p.add_argument("--precisions", default="float32,float64")
+    p.add_argument("--steps", type=int, default=50, help="steps per timed scan chunk")
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument(
+        "--chunk-sweep",
+        action="store_true",
+        help="instead: ms/step vs scan chunk length, with and without donation",
+    )
+    p.add_argument(
+        "--paper-run",
+        action="store_true",
+        help="instead: the default scene end to end, cold (--repeats runs of each variant)",
+    )
+    p.set_defaults(func=_cmd_bench)
+    p = sub.add_parser("figures", help="the seed's section-9 figures and crack read-outs (PNG)")
+    p.add_argument("run", help="HDF5 file written by `pdfrac run`")
+    p.add_argument("-o", "--output", help="folder for the PNGs (default RUN_figures/)")
+    p.add_argument("--times", help="times (s) for the W and Z contours, e.g. 450e-6,700e-6")
+    p.set_defaults(func=_cmd_figures)
+    args = parser.parse_args(argv)
+    from ._errors import SceneError, SimulationError
+
+    try:
+        return args.func(args)
+    except (SceneError, SimulationError) as exc:
+        print(f"pdfrac: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,28 @@
+"""Scenes: the typed TOML schema of a run, the built-in scenes, and the build into a Setup.
+
+`Scene` is the whole description; its sections are the `*Spec` classes here. Every key
+and type is checked when a scene is made, in Python or from TOML.
+"""
+
+from ._builtin import BUILTIN_SCENES as BUILTIN_SCENES
+from ._builtin import DEFAULT_SCENE as DEFAULT_SCENE
+from ._builtin import builtin_scene_text as builtin_scene_text
+from ._builtin import load_scene as load_scene
+from ._registry import DEGRADATIONS as DEGRADATIONS
+from ._registry import INFLUENCES as INFLUENCES
+from ._registry import POTENTIALS as POTENTIALS
+from ._registry import SHAPES as SHAPES
+from ._registry import TIME_FUNCTIONS as TIME_FUNCTIONS
+from ._scene import Scene as Scene
+from ._schema import Spec as Spec
+from ._specs import BodySpec as BodySpec
+from ._specs import GridSpec as GridSpec
+from ._specs import InitialSpec as InitialSpec
+from ._specs import LoadSpec as LoadSpec
+from ._specs import MaterialSpec as MaterialSpec
+from ._specs import ModelSpec as ModelSpec
+from ._specs import OutputSpec as OutputSpec
+from ._specs import PrecrackSpec as PrecrackSpec
+from ._specs import ScheduleSpec as ScheduleSpec
+from ._specs import ShapeSpec as ShapeSpec
+from ._specs import TimeSpec as TimeSpec

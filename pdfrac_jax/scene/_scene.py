@@ -1,0 +1,206 @@
+"""The Scene: one typed, validated description of a run, and its one build into a Setup."""
+
+import tomllib
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import tomli_w
+
+from .._closed_form import bond_energy_for, bond_stiffness_for, check_poisson
+from .._driver import SaveAt, Setup
+from .._errors import SceneError
+from .._geometry import Segment
+from .._lattice import build_lattice
+from .._loads import BodyForce
+from .._model import Model
+from .._stability import stable_time_step
+from .._stepper import Simulation, initial_state
+from ._schema import Spec
+from ._specs import (
+    BodySpec,
+    GridSpec,
+    InitialSpec,
+    LoadSpec,
+    MaterialSpec,
+    ModelSpec,
+    OutputSpec,
+    PrecrackSpec,
+    TimeSpec,
+    check_choice,
+    require,
+)
+
+
+class Scene(Spec):
+    """Everything that defines a run: geometry, material, model, loads, time span, saves
+    and precision. Build the run with `build()`; read and write TOML with `from_toml`
+    and `to_toml`."""
+
+    section = "scene"
+    grid: GridSpec
+    body: BodySpec
+    material: MaterialSpec
+    time: TimeSpec
+    model: ModelSpec = ModelSpec()
+    precrack: tuple[PrecrackSpec, ...] = ()
+    load: tuple[LoadSpec, ...] = ()
+    initial: InitialSpec = InitialSpec()
+    output: OutputSpec = OutputSpec()
+    precision: str = "float32"
+    title: str = ""
+
+    def validate(self):
+        check_choice("precision", self.precision, ("float32", "float64"))
+        shape = self.body.build()
+        require(
+            shape.dimension == 2,
+            f"body: scenes are 2D for now (got a {shape.dimension}D body); the Python API "
+            "(build_lattice, Simulation, advance) already runs 3D lattices.",
+        )
+        check_poisson(self.material.poisson_ratio, shape.dimension)
+        lower, upper = shape.bounds()
+        h = self.grid.spacing
+        for i, crack in enumerate(self.precrack):
+            Segment(crack.start, crack.end).check_inside(shape, h, f"precrack[{i}]")
+        for i, load in enumerate(self.load):
+            require(
+                len(load.force) == shape.dimension,
+                f"load[{i}].force = {list(load.force)} needs {shape.dimension} components (N/m^3).",
+            )
+        self.initial.check_dimension(shape.dimension)
+        require(
+            min(u - lo for lo, u in zip(lower, upper, strict=True)) >= h,
+            f"the body ({tuple(lower)}..{tuple(upper)}) is thinner than grid.spacing = {h}.",
+        )
+
+    # ---- TOML -------------------------------------------------------------------------
+    @classmethod
+    def from_toml(cls, path_or_text: str) -> "Scene":
+        """A scene from a TOML file path or TOML text.
+
+        Raises:
+            SceneError: the file cannot be read, does not parse, or the scene is invalid.
+        """
+        text = path_or_text
+        if "\n" not in path_or_text and path_or_text.endswith(".toml"):
+            try:
+                with open(path_or_text, "rb") as f:
+                    text = f.read().decode()
+            except (OSError, UnicodeDecodeError) as exc:
+                reason = exc.strerror if isinstance(exc, OSError) else "not UTF-8 text"
+                raise SceneError(f"scene file {path_or_text!r} cannot be read: {reason}.") from None
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise SceneError(f"scene TOML does not parse: {exc}") from None
+        return cls.from_dict(data)
+
+    def to_toml(self) -> str:
+        return tomli_w.dumps(self.to_dict())
+
+    # ---- building ---------------------------------------------------------------------
+    @property
+    def dtype(self):
+        if self.precision == "float64" and not jax.config.read("jax_enable_x64"):
+            raise SceneError(
+                "precision = 'float64' needs 64-bit JAX: call "
+                "jax.config.update('jax_enable_x64', True) before building (the pdfrac CLI does)."
+            )
+        return jnp.float64 if self.precision == "float64" else jnp.float32
+
+    def _model(self, dim: int, dtype) -> Model:
+        m = self.model
+        influence = m.build_influence()
+        C_plus = m.bond_energy
+        if C_plus is None:
+            C_plus = float(bond_energy_for(self.material.fracture_energy, influence, dim))
+        stiffness = m.bond_stiffness
+        if stiffness is None:
+            mu = self.material.shear(dim)
+            stiffness = float(bond_stiffness_for(mu, influence, dim, m.moduli_convention))
+        return Model(
+            potential=m.build_potential(C_plus, stiffness, dtype),
+            density=jnp.asarray(self.material.density, dtype),
+            influence=influence,
+            degradation=m.build_degradation(),
+        )
+
+    def _time_step(self, dt_limit: float) -> float:
+        t = self.time
+        if t.dt is None:
+            return t.safety * dt_limit
+        if t.dt > dt_limit and not t.allow_unstable_dt:
+            raise SceneError(
+                f"time.dt = {t.dt:.4g} s exceeds the stability limit {dt_limit:.4g} s of "
+                f"velocity Verlet on this lattice; use dt <= {dt_limit:.4g} (or omit dt for "
+                f"{t.safety} x limit), or set time.allow_unstable_dt = true to experiment."
+            )
+        return t.dt
+
+    def _initial_fields(self, points: np.ndarray):
+        """(u0, v0) arrays [d, *grid] from [initial] (None where not given)."""
+        dim = points.shape[-1]
+        u0 = v0 = None
+        if self.initial.velocity is not None:
+            vel = np.asarray(self.initial.velocity, dtype=np.float64)
+            v0 = np.broadcast_to(vel, points.shape).transpose((dim,) + tuple(range(dim)))
+        if self.initial.displacement_gradient is not None:
+            G = np.asarray(self.initial.displacement_gradient, dtype=np.float64)
+            u0 = np.moveaxis(points @ G.T, -1, 0)
+        return u0, v0
+
+    def _saveat(self, dt: float, n_steps: int) -> SaveAt:
+        out = self.output
+        return SaveAt(
+            steps=tuple(int(s) for s in out.steps(dt, n_steps)),
+            fields=out.fields,
+            energies=out.energies,
+            extra=tuple((tuple(int(s) for s in x.steps(dt, n_steps)), x.fields) for x in out.extra),
+        )
+
+    def build(self) -> Setup:
+        """The run this scene describes: the one place where a scene is read.
+
+        Returns:
+            A Setup: the Simulation (model, lattice, loads, dt), the initial State, the
+            SaveAt, n_steps, dt and its stability limit dt_limit (s), node coordinates.
+
+        Raises:
+            SceneError: float64 without 64-bit JAX, or dt above the stability limit.
+        """
+        dtype = self.dtype
+        lattice = build_lattice(
+            self.body.build(),
+            self.grid.spacing,
+            self.grid.horizon,
+            tuple(Segment(c.start, c.end) for c in self.precrack),
+            dtype=dtype,
+        )
+        model = self._model(lattice.dim, dtype)
+        dt_limit = float(stable_time_step(model, lattice))
+        dt = self._time_step(dt_limit)
+        points = np.stack(np.meshgrid(*lattice.coordinates(), indexing="ij"), axis=-1)
+        material = np.asarray(lattice.material)
+        loads = []
+        for spec in self.load:
+            inside = spec.region.build().contains(points) & material
+            field = np.zeros((lattice.dim,) + lattice.shape)
+            for c in range(lattice.dim):
+                field[c][inside] = spec.force[c]
+            loads.append(BodyForce(jnp.asarray(field, dtype), spec.build_time_function()))
+        sim = Simulation(model, lattice, tuple(loads), jnp.asarray(dt, dtype))
+        n_steps = int(np.ceil(self.time.end / dt - 1e-9))
+        u0, v0 = self._initial_fields(points)
+        return Setup(
+            simulation=sim,
+            state=initial_state(sim, u0, v0),
+            saveat=self._saveat(dt, n_steps),
+            points=points,
+            n_steps=n_steps,
+            dt=dt,
+            dt_limit=dt_limit,
+            energy_tolerance=self.time.energy_tolerance,
+            check_every=self.time.check_every,
+            scene=self,
+        )

@@ -1,0 +1,345 @@
+"""The typed sections of a scene. All quantities in SI units (m, s, kg, Pa, J/m^2, N/m^3).
+
+Types are checked by `Spec` (see `_schema`); each section's `validate` holds its value
+rules. Component names (potential, influence, degradation, time function, shape) are
+looked up in `_registry`.
+"""
+
+import difflib
+
+import numpy as np
+
+from .._closed_form import check_poisson, shear_from_youngs
+from .._errors import SceneError
+from .._fields import FIELDS
+from .._geometry import AbstractShape, Segment, ShapeDifference, ShapeUnion
+from ._registry import DEGRADATIONS, INFLUENCES, POTENTIALS, SHAPES, TIME_FUNCTIONS, entry
+from ._schema import Spec
+
+
+def require(condition: bool, message: str) -> None:
+    if not condition:
+        raise SceneError(message)
+
+
+def check_positive(path: str, value, unit: str, hint: str = "") -> None:
+    require(
+        value is not None and np.isfinite(value) and value > 0,
+        f"{path} = {value!r} must be a positive number ({unit}).{' ' + hint if hint else ''}",
+    )
+
+
+def check_choice(path: str, value, choices) -> None:
+    if value not in choices:
+        close = difflib.get_close_matches(str(value), choices, n=1)
+        hint = f" Did you mean {close[0]!r}?" if close else ""
+        raise SceneError(f"{path} = {value!r} is not one of {tuple(choices)}.{hint}")
+
+
+class ShapeSpec(Spec):
+    """A primitive: shape = "rectangle" (lower, upper) or "circle" (center, radius), in m."""
+
+    section = "shape"
+    shape: str
+    lower: tuple[float, ...] | None = None
+    upper: tuple[float, ...] | None = None
+    center: tuple[float, ...] | None = None
+    radius: float | None = None
+
+    def validate(self):
+        self.build()
+
+    def build(self) -> AbstractShape:
+        return entry(SHAPES, "shape", self.shape, self, self.section + ".").build(self)
+
+
+class BodySpec(ShapeSpec):
+    """The material region: a primitive, plus `add`ed primitives, minus `subtract`ed ones."""
+
+    section = "body"
+    add: tuple[ShapeSpec, ...] = ()
+    subtract: tuple[ShapeSpec, ...] = ()
+
+    def build(self) -> AbstractShape:
+        base = super().build()
+        if self.add:
+            base = ShapeUnion(base, *(s.build() for s in self.add))
+        for s in self.subtract:
+            base = ShapeDifference(base, s.build())
+        return base
+
+
+class GridSpec(Spec):
+    """Node spacing h and horizon eps (m)."""
+
+    section = "grid"
+    spacing: float
+    horizon: float
+
+    def validate(self):
+        check_positive("grid.spacing", self.spacing, "m")
+        check_positive("grid.horizon", self.horizon, "m")
+        require(
+            self.horizon > self.spacing,
+            f"grid.horizon = {self.horizon!r} m must exceed grid.spacing = {self.spacing!r} m, or "
+            "no bond exists; the seed uses horizon = 3 * spacing.",
+        )
+
+
+class PrecrackSpec(Spec):
+    """A pre-crack segment from start to end (m); crossing bonds are removed at t = 0."""
+
+    section = "precrack"
+    start: tuple[float, ...]
+    end: tuple[float, ...]
+
+    def validate(self):
+        Segment(self.start, self.end)
+
+
+class MaterialSpec(Spec):
+    """Elastic and fracture properties (give youngs_modulus or shear_modulus)."""
+
+    section = "material"
+    fracture_energy: float
+    density: float
+    youngs_modulus: float | None = None
+    shear_modulus: float | None = None
+    poisson_ratio: float | None = None
+    strength: float | None = None  # Pa; a calibration target (not used by a run)
+
+    def validate(self):
+        check_positive(
+            "material.fracture_energy", self.fracture_energy, "J/m^2", "Gc of glass ~ 135."
+        )
+        check_positive("material.density", self.density, "kg/m^3")
+        require(
+            (self.youngs_modulus is None) != (self.shear_modulus is None),
+            "material: give exactly one of youngs_modulus or shear_modulus (Pa).",
+        )
+        if self.youngs_modulus is not None:
+            check_positive("material.youngs_modulus", self.youngs_modulus, "Pa")
+        else:
+            check_positive("material.shear_modulus", self.shear_modulus, "Pa")
+        if self.strength is not None:
+            check_positive("material.strength", self.strength, "Pa")
+
+    def shear(self, dim: int) -> float:
+        check_poisson(self.poisson_ratio, dim)
+        if self.shear_modulus is not None:
+            return self.shear_modulus
+        return shear_from_youngs(self.youngs_modulus, dim)
+
+
+class ModelSpec(Spec):
+    """Potential, influence function, degradation law and calibration convention.
+
+    influence: "linear" (1 - s), "constant", "polynomial" ((1 - s^2)^influence_exponent) or
+    "power" ((1 - s^a)^b, influence_exponents = [a, b], what `pdfrac calibrate` fits).
+    degradation: "instant_break" (at break_ratio r_c), "max_strain" (from onset_ratio to
+    break_ratio r_c), "time_integrated" (failure_integral in m^(1/2) s), "elastic" (none).
+    bond_energy (C^+, J/m^2) and bond_stiffness (g''(0), J/m^3) override the closed-form
+    calibration from the material when given.
+    """
+
+    section = "model"
+    potential: str = "exponential"
+    compression_ratio: float = 10.0
+    influence: str = "linear"
+    influence_exponent: float = 2.0
+    influence_exponents: tuple[float, float] = (1.0, 1.0)
+    degradation: str = "instant_break"
+    break_ratio: float = 3.0
+    onset_ratio: float = 1.0
+    failure_integral: float | None = None
+    moduli_convention: str = "standard"
+    bond_energy: float | None = None
+    bond_stiffness: float | None = None
+
+    def validate(self):
+        entry(POTENTIALS, "potential", self.potential, self, "model.")
+        entry(INFLUENCES, "influence", self.influence, self, "model.")
+        check_choice("model.moduli_convention", self.moduli_convention, ("standard", "seed"))
+        check_positive("model.compression_ratio", self.compression_ratio, "-")
+        if self.degradation == "time_integrated":
+            check_positive("model.failure_integral", self.failure_integral, "m^(1/2) s")
+        for name in ("bond_energy", "bond_stiffness"):
+            if getattr(self, name) is not None:
+                check_positive(f"model.{name}", getattr(self, name), "SI")
+        self.build_influence()
+        self.build_degradation()
+
+    def build_influence(self):
+        return entry(INFLUENCES, "influence", self.influence, self, "model.").build(self)
+
+    def build_degradation(self):
+        return entry(DEGRADATIONS, "degradation", self.degradation, self, "model.").build(self)
+
+    def build_potential(self, C_plus, stiffness, dtype=None):
+        """The potential with asymptote C^+ (J/m^2) and g''(0) = stiffness (J/m^3)."""
+        return entry(POTENTIALS, "potential", self.potential, self, "model.").build(
+            self, C_plus=C_plus, curvature=stiffness, dtype=dtype
+        )
+
+
+class LoadSpec(Spec):
+    """Body force `force` (N/m^3) on the nodes in `region`, times a time function.
+
+    time_function: "constant", "ramp" (duration), or "pulse" (1 from start to stop;
+    "step" is its former name), times in s.
+    """
+
+    section = "load"
+    region: ShapeSpec
+    force: tuple[float, ...]
+    time_function: str = "constant"
+    duration: float | None = None
+    start: float = 0.0
+    stop: float | None = None
+
+    def validate(self):
+        require(
+            all(np.isfinite(self.force)),
+            f"load.force = {list(self.force)!r} must be finite (N/m^3).",
+        )
+        if self.time_function == "ramp" and self.duration is not None:
+            check_positive("load.duration", self.duration, "s", "ramp time of the load.")
+        self.build_time_function()
+
+    def build_time_function(self):
+        return entry(TIME_FUNCTIONS, "time_function", self.time_function, self, "load.").build(self)
+
+
+class InitialSpec(Spec):
+    """Uniform initial velocity (m/s) and affine initial displacement u = grad_u . x (m)."""
+
+    section = "initial"
+    velocity: tuple[float, ...] | None = None
+    displacement_gradient: tuple[tuple[float, ...], ...] | None = None
+
+    def validate(self):
+        for name in ("velocity", "displacement_gradient"):
+            value = getattr(self, name)
+            if value is not None:
+                flat = np.hstack([np.ravel(v) for v in value]) if value else np.zeros(0)
+                require(
+                    bool(np.all(np.isfinite(flat))),
+                    f"initial.{name} = {_plain_list(value)} must be finite.",
+                )
+
+    def check_dimension(self, dim: int) -> None:
+        if self.velocity is not None:
+            require(
+                len(self.velocity) == dim,
+                f"initial.velocity = {_plain_list(self.velocity)} needs {dim} components "
+                f"(m/s), one per axis of the {dim}D body.",
+            )
+        if self.displacement_gradient is not None:
+            G = self.displacement_gradient
+            require(
+                len(G) == dim and all(len(row) == dim for row in G),
+                f"initial.displacement_gradient = {_plain_list(G)} must be a {dim} x {dim} "
+                "matrix (a list of rows), the gradient of u for the body's dimension.",
+            )
+
+
+def _plain_list(value):
+    return [_plain_list(v) for v in value] if isinstance(value, tuple | list) else value
+
+
+class TimeSpec(Spec):
+    """Time span and step policy.
+
+    dt defaults to `safety` times the exact stability limit; a dt above the limit is
+    refused unless allow_unstable_dt. energy_tolerance: a run stops when
+    |residual| exceeds it times the largest energy seen (set 0 to disable).
+    """
+
+    section = "time"
+    end: float
+    dt: float | None = None
+    safety: float = 0.9
+    allow_unstable_dt: bool = False
+    energy_tolerance: float = 0.05
+    check_every: int = 100
+
+    def validate(self):
+        check_positive("time.end", self.end, "s")
+        if self.dt is not None:
+            check_positive("time.dt", self.dt, "s")
+        require(
+            0 < self.safety <= 1,
+            f"time.safety = {self.safety!r} must lie in (0, 1]; it multiplies the stability limit.",
+        )
+        require(
+            self.energy_tolerance >= 0,
+            f"time.energy_tolerance = {self.energy_tolerance!r} must be >= 0 (0 disables).",
+        )
+        require(
+            self.check_every >= 1,
+            f"time.check_every = {self.check_every!r} must be a positive number of steps.",
+        )
+
+
+def _check_schedule(spec) -> None:
+    """Shared by [output] and [[output.extra]]: known fields, every or times, not both."""
+    where = spec.section
+    for f in spec.fields:
+        check_choice(f"{where}.fields[]", f, tuple(FIELDS))
+    require(
+        spec.every is None or spec.times is None,
+        f"{where}: give either every or times, not both.",
+    )
+    if spec.every is not None:
+        check_positive(f"{where}.every", spec.every, "s")
+    for t in spec.times or ():
+        require(np.isfinite(t) and t >= 0, f"{where}.times: {t!r} must be a time >= 0 (s).")
+
+
+def _schedule_steps(spec, dt: float, n_steps: int) -> np.ndarray:
+    """Step indices of a schedule (always including t = 0 and the end)."""
+    if spec.times is not None:
+        steps = np.round(np.asarray(spec.times) / dt).astype(int)
+    elif spec.every is not None:
+        stride = max(1, int(round(spec.every / dt)))
+        steps = np.arange(0, n_steps + 1, stride)
+    else:
+        steps = np.asarray([0, n_steps])
+    steps = np.clip(steps, 0, n_steps)
+    return np.unique(np.concatenate([[0], steps, [n_steps]]))
+
+
+class ScheduleSpec(Spec):
+    """A further save schedule: `fields` every `every` seconds (or at `times`)."""
+
+    section = "output.extra"
+    fields: tuple[str, ...]
+    every: float | None = None
+    times: tuple[float, ...] | None = None
+
+    def validate(self):
+        _check_schedule(self)
+
+    def steps(self, dt: float, n_steps: int) -> np.ndarray:
+        return _schedule_steps(self, dt, n_steps)
+
+
+class OutputSpec(Spec):
+    """What to save and when: every `every` seconds (or at `times`), the listed fields.
+
+    `extra` adds schedules, e.g. {every = 5e-6, fields = ["damage"]} for crack tracking.
+    Frames at t = 0 and at the end are always saved. Energies go with every frame.
+    """
+
+    section = "output"
+    every: float | None = None
+    times: tuple[float, ...] | None = None
+    fields: tuple[str, ...] = ("u", "damage")
+    energies: bool = True
+    extra: tuple[ScheduleSpec, ...] = ()
+
+    def validate(self):
+        _check_schedule(self)
+
+    def steps(self, dt: float, n_steps: int) -> np.ndarray:
+        return _schedule_steps(self, dt, n_steps)

@@ -1,0 +1,42 @@
+"""The research scripts in examples/ run and print what they promise."""
+
+import pathlib
+import re
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def _run(script, *args):
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / script), *args],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    return out.stdout
+
+
+def test_custom_scene_example(tmp_path):
+    out = _run("custom_scene.py", "--end", "30e-6", "--out", str(tmp_path / "hole.h5"))
+    assert "(80, 40) nodes" in out
+    residual = float(re.search(r"external work: ([0-9.e+-]+)", out).group(1))
+    assert residual < 1e-2
+    assert (tmp_path / "hole.h5").exists() and (tmp_path / "hole.xdmf").exists()
+
+
+def test_parameter_study_example():
+    out = _run("parameter_study.py", "--ratios", "2.5,3", "--end", "60e-6")
+    rows = [line.split() for line in out.splitlines()[1:]]
+    assert [float(r[0]) for r in rows] == [2.5, 3.0]
+    damage = [float(r[2]) for r in rows]
+    assert all(d > 0 for d in damage) and damage[0] != damage[1]
+
+
+def test_gradient_example_matches_finite_differences():
+    out = _run("gradient.py", "--steps", "40")
+    match = re.search(r"autodiff ([0-9.e+-]+), central differences ([0-9.e+-]+)", out)
+    grad, fd = (float(x) for x in match.groups())
+    assert grad > 0 and abs(grad / fd - 1) < 1e-6
