@@ -288,3 +288,27 @@ def test_registry_names_build_their_components():
     d["model"] = {"degradation": "instant_brake"}
     with pytest.raises(pf.SceneError, match="Did you mean 'instant_break'"):
         Scene.from_dict(d)
+
+
+def test_setup_is_a_pytree_that_solve_runs_with_overrides():
+    import equinox as eqx
+
+    setup = _small(time__end=6e-6, output__every=2e-6).build()
+    energy = eqx.filter_jit(lambda s: pf.energies(s.simulation, s.state)["kinetic"])
+    assert float(energy(setup)) == 0.0  # the whole Setup goes through jit
+    full = pf.solve(setup)
+    assert list(full.steps) == list(setup.saveat.steps) and full.steps[-1] == setup.n_steps
+    short = pf.solve(setup, n_steps=4, saveat=pf.SaveAt(steps=(0, 4), fields=("u",)))
+    assert list(short.steps) == [0, 4] and int(short.state.step) == 4
+    again = pf.solve(pf.Setup.from_simulation(setup.simulation, 4, state=setup.state))
+    np.testing.assert_array_equal(np.asarray(again.state.u), np.asarray(short.state.u))
+    # Arrays of the Setup are leaves: doubling the loads doubles the first step's work.
+    doubled = eqx.tree_at(
+        lambda s: [load.field for load in s.simulation.loads],
+        setup,
+        [2 * load.field for load in setup.simulation.loads],
+    )
+    # (energy_tolerance=0: the 1-step balance false alarm is issue 14's)
+    w1 = float(pf.solve(setup, n_steps=1, energy_tolerance=0.0).state.external_work)
+    w2 = float(pf.solve(doubled, n_steps=1, energy_tolerance=0.0).state.external_work)
+    assert w2 == pytest.approx(4 * w1, rel=1e-5)
