@@ -92,6 +92,10 @@ class Lattice(eqx.Module):
         h = float(self.spacing)
         return [o + (np.arange(n) + 0.5) * h for o, n in zip(self.origin, self.shape, strict=True)]
 
+    def node_points(self) -> np.ndarray:
+        """Node coordinates [*grid, d] (m)."""
+        return np.stack(np.meshgrid(*self.coordinates(), indexing="ij"), axis=-1)
+
     # ---- shift machinery -------------------------------------------------------------
     # Node fields live on the grid; the stepper also works on the *extended domain*, the
     # grid plus a zero halo of width `halo`, where every bond that ends on the grid starts

@@ -76,12 +76,11 @@ class Setup(eqx.Module):
         lattice = simulation.lattice
         if dt_limit is None:
             dt_limit = float(stable_time_step(simulation.model, lattice))
-        points = np.stack(np.meshgrid(*lattice.coordinates(), indexing="ij"), axis=-1)
         return cls(
             simulation=simulation,
             state=initial_state(simulation) if state is None else state,
             saveat=SaveAt(steps=(0, n_steps)) if saveat is None else saveat,
-            points=points,
+            points=lattice.node_points(),
             n_steps=n_steps,
             dt=float(simulation.dt),
             dt_limit=float(dt_limit),

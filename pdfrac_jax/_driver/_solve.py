@@ -1,5 +1,6 @@
 """The driver: a Setup run in chunks of jit-compiled steps between save points, with checks."""
 
+import contextlib
 import sys
 import time as _time
 from collections.abc import Callable
@@ -112,53 +113,48 @@ def solve(
     energy_tolerance = setup.energy_tolerance if energy_tolerance is None else energy_tolerance
     check_every = setup.check_every if check_every is None else check_every
     keep_frames = output is None if keep_frames is None else keep_frames
-    if output is None:
-        return _solve(
-            sim,
-            state,
-            n_steps,
-            saveat,
-            on_frame,
-            energy_tolerance,
-            check_every,
-            progress,
-            keep_frames,
-        )
-    scene = setup.scene
-    writer = H5Writer(
-        output,
-        scene_toml="" if scene is None else scene.to_toml(),
-        title="" if scene is None else scene.title,
-        version=__version__,
-        lattice=sim.lattice,
-        parameters=setup.parameters(),
-    )
-    with writer:
+    writer = None if output is None else _writer(setup, output)
+    with writer or contextlib.nullcontext():
+        sink = on_frame
+        if writer is not None:
 
-        def write(t, frame):
-            writer.write_frame(t, frame)
-            if on_frame is not None:
-                on_frame(t, frame)
+            def sink(t, frame):
+                writer.write_frame(t, frame)
+                if on_frame is not None:
+                    on_frame(t, frame)
 
         solution = _solve(
             sim,
             state,
             n_steps,
             saveat,
-            write,
+            sink,
             energy_tolerance,
             check_every,
             progress,
             keep_frames,
         )
-        writer.close(
-            attrs=dict(
+        if writer is not None:
+            timings = dict(
                 wall_time_s=solution.wall_time,
                 compile_time_s=solution.compile_time,
                 n_steps=n_steps,
             )
-        )
+            writer.close(attrs=timings)
     return solution
+
+
+def _writer(setup: Setup, output: str) -> H5Writer:
+    """The run file for a Setup: its scene's TOML and title (if any) and its parameters."""
+    scene = setup.scene
+    return H5Writer(
+        output,
+        scene_toml="" if scene is None else scene.to_toml(),
+        title="" if scene is None else scene.title,
+        version=__version__,
+        lattice=setup.simulation.lattice,
+        parameters=setup.parameters(),
+    )
 
 
 def _solve(

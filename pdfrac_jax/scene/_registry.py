@@ -5,7 +5,6 @@ scene's spec: {argument: spec key}. Adding a component is one line here beside i
 file (and a spec field if it brings a parameter the scene does not have yet).
 """
 
-import difflib
 from typing import NamedTuple
 
 from .._degradation import (
@@ -19,6 +18,7 @@ from .._geometry import Circle, Rectangle
 from .._influence import ConstantInfluence, LinearInfluence, PolynomialInfluence, PowerInfluence
 from .._loads import ConstantInTime, Pulse, Ramp
 from .._potential import ConvexConcavePotential, ExponentialPotential
+from ._schema import check_choice
 
 
 class Entry(NamedTuple):
@@ -35,10 +35,7 @@ class Entry(NamedTuple):
 def entry(table: dict, family: str, name: str, spec, path: str) -> Entry:
     """The table's entry for `name`, its required keys present in `spec`; else SceneError
     with a suggestion."""
-    if name not in table:
-        close = difflib.get_close_matches(str(name), list(table), n=1)
-        hint = f" Did you mean {close[0]!r}?" if close else ""
-        raise SceneError(f"{path}{family} = {name!r} is not one of {tuple(table)}.{hint}")
+    check_choice(f"{path}{family}", name, tuple(table))
     found = table[name]
     missing = [key for key in found.required if getattr(spec, key) is None]
     if missing:

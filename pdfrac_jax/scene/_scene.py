@@ -16,7 +16,7 @@ from .._loads import BodyForce
 from .._model import Model
 from .._stability import stable_time_step
 from .._stepper import Simulation, initial_state
-from ._schema import Spec
+from ._schema import Spec, check_choice
 from ._specs import (
     BodySpec,
     GridSpec,
@@ -27,7 +27,6 @@ from ._specs import (
     OutputSpec,
     PrecrackSpec,
     TimeSpec,
-    check_choice,
     require,
 )
 
@@ -180,7 +179,7 @@ class Scene(Spec):
         model = self._model(lattice.dim, dtype)
         dt_limit = float(stable_time_step(model, lattice))
         dt = self._time_step(dt_limit)
-        points = np.stack(np.meshgrid(*lattice.coordinates(), indexing="ij"), axis=-1)
+        points = lattice.node_points()
         material = np.asarray(lattice.material)
         loads = []
         for spec in self.load:

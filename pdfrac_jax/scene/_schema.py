@@ -128,9 +128,20 @@ def convert(path: str, annotation, value):
     raise TypeError(f"no schema rule for {annotation!r} at {path}")  # a bug in a spec
 
 
+def _did_you_mean(value, names) -> str:
+    close = difflib.get_close_matches(str(value), list(names), n=1)
+    return f" Did you mean {close[0]!r}?" if close else ""
+
+
 def _suggest(key: str, names) -> str:
-    close = difflib.get_close_matches(key, names, n=1)
-    return f" Did you mean {close[0]!r}?" if close else f" Known keys: {', '.join(names)}."
+    return _did_you_mean(key, names) or f" Known keys: {', '.join(names)}."
+
+
+def check_choice(path: str, value, choices) -> None:
+    """`value` is one of `choices`; else SceneError with the closest name."""
+    if value not in choices:
+        hint = _did_you_mean(value, choices)
+        raise SceneError(f"{path} = {value!r} is not one of {tuple(choices)}.{hint}")
 
 
 class Spec(eqx.Module):

@@ -5,8 +5,6 @@ rules. Component names (potential, influence, degradation, time function, shape)
 looked up in `_registry`.
 """
 
-import difflib
-
 import numpy as np
 
 from .._closed_form import check_poisson, shear_from_youngs
@@ -14,7 +12,7 @@ from .._errors import SceneError
 from .._fields import FIELDS
 from .._geometry import AbstractShape, Segment, ShapeDifference, ShapeUnion
 from ._registry import DEGRADATIONS, INFLUENCES, POTENTIALS, SHAPES, TIME_FUNCTIONS, entry
-from ._schema import Spec
+from ._schema import Spec, check_choice
 
 
 def require(condition: bool, message: str) -> None:
@@ -27,13 +25,6 @@ def check_positive(path: str, value, unit: str, hint: str = "") -> None:
         value is not None and np.isfinite(value) and value > 0,
         f"{path} = {value!r} must be a positive number ({unit}).{' ' + hint if hint else ''}",
     )
-
-
-def check_choice(path: str, value, choices) -> None:
-    if value not in choices:
-        close = difflib.get_close_matches(str(value), choices, n=1)
-        hint = f" Did you mean {close[0]!r}?" if close else ""
-        raise SceneError(f"{path} = {value!r} is not one of {tuple(choices)}.{hint}")
 
 
 class ShapeSpec(Spec):
@@ -158,7 +149,7 @@ class ModelSpec(Spec):
 
     def validate(self):
         entry(POTENTIALS, "potential", self.potential, self, "model.")
-        entry(INFLUENCES, "influence", self.influence, self, "model.")
+        self.build_influence()
         check_choice("model.moduli_convention", self.moduli_convention, ("standard", "seed"))
         check_positive("model.compression_ratio", self.compression_ratio, "-")
         if self.degradation == "time_integrated":
@@ -166,7 +157,6 @@ class ModelSpec(Spec):
         for name in ("bond_energy", "bond_stiffness"):
             if getattr(self, name) is not None:
                 check_positive(f"model.{name}", getattr(self, name), "SI")
-        self.build_influence()
         self.build_degradation()
 
     def build_influence(self):
