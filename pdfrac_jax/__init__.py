@@ -21,6 +21,8 @@ from ._driver import Setup as Setup
 from ._driver import Solution as Solution
 from ._driver import compute_frame as compute_frame
 from ._driver import solve as solve
+from ._errors import RunFileError as RunFileError
+from ._errors import RunInterrupted as RunInterrupted
 from ._errors import SceneError as SceneError
 from ._errors import SimulationError as SimulationError
 from ._fields import ENERGY_NAMES as ENERGY_NAMES

@@ -8,11 +8,17 @@ import numpy as np
 from ._driver import Setup, Solution, solve
 from ._model import kernel
 from ._stepper import advance
-from .scene import Scene
+from .scene import Scene, estimate_size
 
 
 def run_scene(
-    scene: Scene | Setup, output: str | None = None, *, progress: bool = False
+    scene: Scene | Setup,
+    output: str | None = None,
+    *,
+    progress: bool = False,
+    overwrite: bool = False,
+    resume: bool = False,
+    restart_every: float | None = 30.0,
 ) -> Solution:
     """Build and run a scene; with `output`, frames stream to HDF5 (+ XDMF) as they come.
 
@@ -20,12 +26,20 @@ def run_scene(
         scene: a Scene (built here) or an already built Setup.
         output: the HDF5 run file, or None to keep the frames in memory only.
         progress: print a progress line to stderr.
+        overwrite, resume, restart_every: see `solve`.
 
     Returns:
         The Solution (frames kept in memory only when there is no output file).
     """
     setup = scene.build() if isinstance(scene, Scene) else scene
-    return solve(setup, output=output, progress=progress)
+    return solve(
+        setup,
+        output=output,
+        progress=progress,
+        overwrite=overwrite,
+        resume=resume,
+        restart_every=restart_every,
+    )
 
 
 def describe(scene: Scene | Setup, *, timing_steps: int = 20) -> dict:
@@ -34,9 +48,11 @@ def describe(scene: Scene | Setup, *, timing_steps: int = 20) -> dict:
     Returns:
         A dict: title, grid, nodes, bonds (unordered, intact at t = 0), offsets,
         horizon_ratio, kernel_max (1/m^3), state_bytes, static_bytes, bytes_per_node,
-        dt, dt_limit (s), n_steps, and with timing: compile_s, ms_per_step,
-        estimated_run_s.
+        dt, dt_limit (s), n_steps; for a Scene the estimates made before building
+        (estimated_peak_bytes of `pdfrac run`, estimated_compile_s of its step); with
+        timing: compile_s, ms_per_step, estimated_run_s.
     """
+    estimate = estimate_size(scene) if isinstance(scene, Scene) else None
     setup = scene.build() if isinstance(scene, Scene) else scene
     sim, state = setup.simulation, setup.state
     lattice = sim.lattice
@@ -57,6 +73,9 @@ def describe(scene: Scene | Setup, *, timing_steps: int = 20) -> dict:
         dt_limit=setup.dt_limit,
         n_steps=setup.n_steps,
     )
+    if estimate is not None:
+        out["estimated_peak_bytes"] = estimate["peak_bytes"]
+        out["estimated_compile_s"] = estimate["compile_s"]
     if timing_steps > 0:
         t0 = _time.perf_counter()
         state = jax.block_until_ready(advance(sim, state, timing_steps))

@@ -10,7 +10,7 @@ class State(eqx.Module):
     u (m), v (m/s), a (m/s^2): node fields [d, *grid];
     intact: bond exists and has not failed, [n_offsets, *grid];
     history: the degradation law's per-bond history (None for laws without one);
-    time (s), step; external_work and damage_energy: accumulated external work of the
+    time (s) = step x dt, step; external_work and damage_energy: accumulated external work of the
     body force and energy removed by degrading bonds (J/m in 2D), up to the end of the
     last `advance` call; pending_external_work and pending_damage_energy: the per-node
     contributions of the steps since then (J/m in 2D per node; `advance` folds them into

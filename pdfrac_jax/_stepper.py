@@ -80,7 +80,9 @@ def step(sim: Simulation, state: State) -> State:
         intact_k.append(lattice.interior(ok))
         history_k.append(None if hist is None else lattice.interior(hist))
         gamma_new.append(gam)
-    t_new = state.time + dt
+    # time = step x dt, not a running sum: float32 sums drift (99.99984 us after 210 steps
+    # of a 100 us run), a product is off by one rounding.
+    t_new = (state.step + 1).astype(dt.dtype) * dt
     b_new = body_force(sim.loads, t_new, u)
     a = (force_density(model, lattice, r, gamma_new, slopes) + b_new) * (1.0 / model.density)
     a = jnp.where(lattice.material, a, 0.0)

@@ -3,15 +3,19 @@
 import argparse
 import os
 import sys
+import warnings
 
 import jax
+import numpy as np
+
+from ._errors import RunFileError, RunInterrupted, SceneError, SimulationError
 
 
 def _enable_precision(scene_arg):
     # float64 scenes need 64-bit JAX, which must be switched on before any array exists.
-    from .scene import load_scene
+    from .scene import Scene, load_scene
 
-    scene = load_scene(scene_arg)
+    scene = scene_arg if isinstance(scene_arg, Scene) else load_scene(scene_arg)
     if scene.precision == "float64":
         jax.config.update("jax_enable_x64", True)
     return scene
@@ -32,18 +36,47 @@ def _enable_compile_cache(path: str) -> None:
 
 def _cmd_run(args) -> int:
     from ._jobs import run_scene
+    from ._runfile import check_output, read_run
+    from .scene import Scene
 
     _enable_compile_cache(args.compile_cache)
-    scene = _enable_precision(args.scene)
-    output = args.output or "pdfrac_out.h5"
-    print(
-        f"pdfrac run: {scene.title or args.scene or 'default scene'} -> {output}", file=sys.stderr
-    )
-    sol = run_scene(scene, output, progress=not args.quiet)
+    if args.resume:
+        if args.scene or args.output or args.overwrite:
+            raise SceneError(
+                "--resume RUN.h5 continues that run with its own scene; give no "
+                "scene, -o or --overwrite with it."
+            )
+        output = args.resume
+        check_output(output, resume=True)
+        scene = _enable_precision(Scene.from_toml(read_run(output).scene_toml))
+    else:
+        output = args.output or "pdfrac_out.h5"
+        check_output(output, overwrite=args.overwrite)  # before any build or compile
+        scene = _enable_precision(args.scene)
+    what = scene.title or args.scene or "default scene"
+    verb = "resuming" if args.resume else "run"
+    print(f"pdfrac {verb}: {what} -> {output}", file=sys.stderr)
+    try:
+        sol = run_scene(
+            scene,
+            output,
+            progress=not args.quiet,
+            overwrite=args.overwrite,
+            resume=bool(args.resume),
+            restart_every=args.restart_every,
+        )
+    except RunInterrupted as exc:
+        print(f"pdfrac: {exc}; continue with: pdfrac run --resume {output}", file=sys.stderr)
+        return 130 if exc.signal_name == "SIGINT" else 143
     n = int(sol.state.step)
+    steady = (
+        f"{sol.ms_per_step:.2f} ms/step steady"
+        if np.isfinite(sol.ms_per_step)
+        else "too few chunks for a steady ms/step"
+    )
     print(
         f"done: {n} steps in {sol.wall_time:.2f} s wall ({sol.compile_time:.2f} s in chunks that "
-        f"compiled), {sol.ms_per_step:.2f} ms/step steady; frames in {output}",
+        f"compiled), {steady}; frames in {output}",
         file=sys.stderr,
     )
     return 0
@@ -65,6 +98,11 @@ def _cmd_info(args) -> int:
         f"memory:           state {info['state_bytes'] / 2**20:.1f} MiB + static "
         f"{info['static_bytes'] / 2**20:.1f} MiB ({info['bytes_per_node']:.0f} B/node)"
     )
+    if "estimated_peak_bytes" in info:
+        print(
+            f"estimated peak:   {info['estimated_peak_bytes'] / 2**20:.0f} MiB for `pdfrac run` "
+            f"(compiling the step ~{info['estimated_compile_s']:.1f} s)"
+        )
     print(
         f"dt:               {info['dt']:.4g} s (stability limit {info['dt_limit']:.4g} s, "
         f"{100 * info['dt'] / info['dt_limit']:.0f}%)"
@@ -95,8 +133,11 @@ def _cmd_calibrate(args) -> int:
 
 
 def _cmd_bench(args) -> int:
-    from .bench import bench, bench_chunks, bench_paper_run
+    from .bench import bench, bench_chunks, bench_memory, bench_paper_run
 
+    if args.memory:
+        bench_memory()
+        return 0
     if args.chunk_sweep:
         bench_chunks()
         return 0
@@ -120,6 +161,8 @@ def _cmd_figures(args) -> int:
     result = write_figures(args.run, out_dir, contour_times=times)
     for line in summary_lines(result):
         print(line)
+    for reason in result["skipped"]:
+        print(f"skipped {reason}")
     print(f"wrote {len(result['written'])} figures to {out_dir}/")
     return 0
 
@@ -135,6 +178,10 @@ def _cmd_scene(args) -> int:
     return 0
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"pdfrac: warning: {message}", file=sys.stderr)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="pdfrac", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -142,6 +189,21 @@ def main(argv=None) -> int:
     p.add_argument("scene", nargs="?", help="built-in scene name or TOML file")
     p.add_argument("-o", "--output", help="HDF5 output file (default pdfrac_out.h5)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress line")
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace an existing run file (only an HDF5 one)"
+    )
+    p.add_argument(
+        "--resume",
+        metavar="RUN.h5",
+        help="continue an interrupted or killed run from its last restart point",
+    )
+    p.add_argument(
+        "--restart-every",
+        type=float,
+        default=30.0,
+        metavar="SECONDS",
+        help="wall-clock seconds between restart points in the run file (default 30)",
+    )
     p.add_argument(
         "--compile-cache",
         default=_default_compile_cache(),
@@ -174,6 +236,11 @@ def main(argv=None) -> int:
         help="instead: ms/step vs scan chunk length, with and without donation",
     )
     p.add_argument(
+        "--memory",
+        action="store_true",
+        help="instead: peak memory of runs against the estimate checked before a build",
+    )
+    p.add_argument(
         "--paper-run",
         action="store_true",
         help="instead: the default scene end to end, cold (--repeats runs of each variant)",
@@ -185,11 +252,10 @@ def main(argv=None) -> int:
     p.add_argument("--times", help="times (s) for the W and Z contours, e.g. 450e-6,700e-6")
     p.set_defaults(func=_cmd_figures)
     args = parser.parse_args(argv)
-    from ._errors import SceneError, SimulationError
-
+    warnings.showwarning = _one_line_warning
     try:
         return args.func(args)
-    except (SceneError, SimulationError) as exc:
+    except (SceneError, SimulationError, RunFileError) as exc:
         print(f"pdfrac: error: {exc}", file=sys.stderr)
         return 2
 

@@ -1,5 +1,6 @@
 """Pre-cracks, degradation laws, damage, energy balance and run-time errors."""
 
+import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -108,19 +109,30 @@ def test_energy_balance_with_body_force_and_bond_breaking():
     assert 0.98 < ratio < 1.0
 
 
-def test_nonfinite_state_is_reported_with_step_and_time():
+def test_nonfinite_start_state_is_blamed_on_the_input_not_the_time_step():
     lat = plate(12, 12)
     model = glass_model(degradation=pf.NoDegradation())
     sim = simulation(lat, model)
-    u = np.zeros((2,) + lat.shape)
-    u[0, 5, 5] = np.nan
-    st = pf.initial_state(sim)
-    st = st.__class__(
-        **{**{f: getattr(st, f) for f in st.__dataclass_fields__}, "v": jnp.asarray(u)}
-    )
-    with pytest.raises(pf.SimulationError, match=r"non-finite state at step 1 \(t = "):
-        setup = pf.Setup.from_simulation(sim, 50, saveat=pf.SaveAt(steps=(0,), fields=()))
+    v = np.zeros((2,) + lat.shape)
+    v[0, 5, 5] = np.nan
+    st = eqx.tree_at(lambda s: s.v, pf.initial_state(sim), jnp.asarray(v))
+    setup = pf.Setup.from_simulation(sim, 50, saveat=pf.SaveAt(steps=(0,), fields=()))
+    with pytest.raises(pf.SimulationError, match=r"start state is not finite \(v hold"):
         pf.solve(setup, state=st, energy_tolerance=0.0)
+
+
+def test_nonfinite_state_is_reported_with_its_first_step_and_time():
+    lat = plate(12, 12)
+    model = glass_model(degradation=pf.NoDegradation())
+    dt = 0.9 * float(pf.stable_time_step(model, lat))
+    # A load that turns NaN after 37.5 steps: the state is first non-finite at step 38.
+    factor = pf.UserTimeFunction(lambda t: jnp.where(t > 37.5 * dt, jnp.nan, 1.0))
+    force = jnp.zeros((2,) + lat.shape).at[1, 5, 5].set(1e6)
+    sim = simulation(lat, model, dt=dt, loads=(pf.BodyForce(force, factor),))
+    setup = pf.Setup.from_simulation(sim, 400, saveat=pf.SaveAt(steps=(0,), fields=()))
+    expected = rf"non-finite state at step 38 \(t = {38 * dt:.6g} s"
+    with pytest.raises(pf.SimulationError, match=expected):
+        pf.solve(setup, energy_tolerance=0.0, check_every=100)
 
 
 def test_error_if_inside_jit():

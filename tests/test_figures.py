@@ -1,5 +1,7 @@
 """Figures and read-outs from a run file (matplotlib)."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -24,15 +26,21 @@ def test_figures_from_a_small_run(tmp_path):
     np.testing.assert_allclose(run.fields["damage"], memory.fields["damage"])
     np.testing.assert_allclose(run.fields["u"], memory.fields["u"])
     result = write_figures(str(path), str(tmp_path / "figs"), contour_times=(50e-6, 100e-6))
-    # Frames every 21 steps of 0.482 us: the nearest ones to 50 and 100 us are at 51 and 100 us.
-    assert {
+    # dt divides the 10 us save period, so frames land on 50 and 100 us exactly; the u_y
+    # figures at 450 and 700 us lie beyond the 100 us run and are skipped, not faked.
+    assert set(result["written"]) == {
         "crack_path.png",
         "energies.png",
         "tips.png",
-        "uy_100us.png",
-        "W_contours_51us.png",
+        "W_contours_50us.png",
+        "W_contours_100us.png",
+        "Z_contours_50us.png",
         "Z_contours_100us.png",
-    } <= set(result["written"])
+    }
+    assert sorted(os.listdir(tmp_path / "figs")) == sorted(result["written"])
+    assert [s.split(":")[0] for s in result["skipped"]] == ["u at 450 us", "u at 700 us"]
+    again = write_figures(str(path), str(tmp_path / "f2"), contour_times=(50e-6, 50.1e-6))
+    assert [n for n in again["written"] if n.startswith("W_")] == ["W_contours_50us.png"]
     for name in result["written"]:
         assert (tmp_path / "figs" / name).stat().st_size > 5000
     lines = summary_lines(result)

@@ -95,8 +95,10 @@ def test_hdf5_and_xdmf_contents(tmp_path):
         assert Scene.from_toml(f["scene"][()].decode()) == scene
         assert f["time"].attrs["units"] == "s"
         n = f["time"].shape[0]
-        # Saves every 5 us (10 steps of 0.48 us) and at the end, step 21.
-        assert n == 4 and f["time"][-1] == pytest.approx(float(sol.state.time))
+        # dt is chosen to divide the 5 us save period: frames at 0, 5 and 10 us exactly.
+        assert n == 3 and float(sol.state.time) == pytest.approx(10e-6, rel=1e-6)
+        np.testing.assert_allclose(f["time"][:], [0.0, 5e-6, 10e-6], rtol=1e-6, atol=1e-15)
+        assert bool(f.attrs["completed"]) and f.attrs["status"] == "completed"
         nx, ny = 100, 50
         assert (
             f["fields/u/values"].shape == (n, ny, nx, 2)
@@ -115,14 +117,16 @@ def test_hdf5_and_xdmf_contents(tmp_path):
         assert d0[24:26, :20].min() > 0.2 and d0[:, 40:].max() == 0.0
     xdmf = ET.parse(tmp_path / "run.xdmf").getroot()
     grids = xdmf.findall(".//Grid[@GridType='Uniform']")
-    assert len(grids) == 4
+    assert len(grids) == 3
     assert {a.get("Name") for a in grids[0].findall("Attribute")} == {"u", "damage", "W", "Z"}
 
 
 def test_describe_reports_sizes():
     info = describe(load_scene("small"), timing_steps=0)
     assert info["nodes"] == 5000 and info["offsets"] == 12
-    assert info["dt"] == pytest.approx(0.9 * info["dt_limit"])
+    # The largest dt <= 0.9 x limit that divides the 10 us save period: 21 steps each.
+    assert info["dt"] == pytest.approx(10e-6 / 21) and info["dt"] <= 0.9 * info["dt_limit"]
+    assert info["n_steps"] == 210
 
 
 def test_cli_run_and_info(tmp_path, capsys):

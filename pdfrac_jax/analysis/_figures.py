@@ -11,6 +11,7 @@ import os
 
 import numpy as np
 
+from .._errors import RunFileError
 from .._fields import FIELDS
 from .._runfile import RunData, read_run
 from ..scene import Scene
@@ -100,8 +101,19 @@ def _figure_times(result) -> tuple[float, float]:
 
 
 def write_figures(path: str, out_dir: str, *, contour_times=None, dpi: int = 110) -> dict:
-    """Write the PNGs into out_dir and return the analysis summary (see `analyse`)."""
-    import matplotlib
+    """Write the PNGs into out_dir and return the analysis summary (see `analyse`).
+
+    A requested time outside the run's frames (more than half a frame spacing beyond its
+    first or last frame) is skipped, and times that fall on the same frame give one
+    figure: result["written"] lists the files, result["skipped"] what was left out and why.
+    """
+    try:
+        import matplotlib
+    except ImportError:
+        raise RunFileError(
+            "pdfrac figures needs matplotlib: pip install 'pdfrac_jax[figures]' "
+            "(or pip install matplotlib)."
+        ) from None
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -111,7 +123,23 @@ def write_figures(path: str, out_dir: str, *, contour_times=None, dpi: int = 110
     hist = result["history"]
     os.makedirs(out_dir, exist_ok=True)
     extent = [run.x[0], run.x[-1], run.y[0], run.y[-1]]
-    written = []
+    written, skipped = [], []
+
+    def frames_at(times, field):
+        """Frame indices of `field` for the requested times: in range, each once."""
+        ft = np.asarray(run.field_times[field])
+        spacing = np.median(np.diff(ft)) if len(ft) > 1 else 0.0
+        chosen = []
+        for t in times:
+            i = _nearest(ft, t)
+            if abs(ft[i] - t) > 0.5 * spacing + 1e-12:
+                skipped.append(
+                    f"{field} at {t * 1e6:.0f} us: the run's {field} frames span "
+                    f"{ft[0] * 1e6:.0f}..{ft[-1] * 1e6:.0f} us"
+                )
+            elif i not in chosen:
+                chosen.append(i)
+        return chosen
 
     def save(fig, name):
         fig.savefig(os.path.join(out_dir, name), dpi=dpi, bbox_inches="tight")
@@ -133,8 +161,7 @@ def write_figures(path: str, out_dir: str, *, contour_times=None, dpi: int = 110
     save(fig, "crack_path.png")
 
     if "u" in run.fields:
-        for t in (450e-6, 700e-6):
-            i = _nearest(run.field_times["u"], t)
+        for i in frames_at((450e-6, 700e-6), "u"):
             fig, ax = plt.subplots(figsize=(8, 4.4))
             im = ax.imshow(
                 run.fields["u"][i, 1].T * 1e3, origin="lower", extent=extent, cmap="RdBu_r"
@@ -147,11 +174,10 @@ def write_figures(path: str, out_dir: str, *, contour_times=None, dpi: int = 110
             )
             save(fig, f"uy_{run.field_times['u'][i] * 1e6:.0f}us.png")
 
-    for t in contour_times or _figure_times(result):
-        for name in ("W", "Z"):
-            if name not in run.fields:
-                continue
-            i = _nearest(run.field_times[name], t)
+    for name in ("W", "Z"):
+        if name not in run.fields:
+            continue
+        for i in frames_at(contour_times or _figure_times(result), name):
             tf = run.field_times[name][i]
             tips = hist.tips[_nearest(hist.times, tf)]
             centre = tips.mean(axis=0) if len(tips) else np.asarray(result["notch_tip"])
@@ -175,11 +201,24 @@ def write_figures(path: str, out_dir: str, *, contour_times=None, dpi: int = 110
             else:
                 intact = np.where(damage < 1e-6, field, np.nan)
                 top = np.nanmax(intact) if np.isfinite(intact).any() else 1.0
-                levels = top * np.linspace(0.05, 1.0, 12)
-            cs = ax.contour(run.x[xs], run.y[ys], field, levels=levels, cmap="viridis")
-            fig.colorbar(
+                # W spans decades near a tip: linear levels from 5% of the peak left
+                # only the lowest level visible; log-spaced levels from the 90th
+                # percentile (below it, the wave noise of the whole plate) show the tip.
+                low = np.nanpercentile(intact, 90) if np.isfinite(intact).any() else 0.01 * top
+                levels = np.geomspace(max(low, 1e-3 * top), top, 10)
+                norm = matplotlib.colors.LogNorm(levels[0], levels[-1])
+            cs = ax.contour(
+                run.x[xs],
+                run.y[ys],
+                field,
+                levels=levels,
+                cmap="viridis",
+                norm=norm if name == "W" else None,
+            )
+            bar = fig.colorbar(
                 cs, ax=ax, label=f"{name}: {FIELDS[name].description} ({FIELDS[name].units})"
             )
+            bar.set_ticks(levels, labels=[f"{v:.3g}" for v in levels])
             if len(tips):
                 ax.plot(tips[:, 0], tips[:, 1], "r^", ms=8, label="tip")
             if name == "W":
@@ -228,6 +267,7 @@ def write_figures(path: str, out_dir: str, *, contour_times=None, dpi: int = 110
     a2.legend(fontsize=7)
     save(fig, "tips.png")
     result["written"] = written
+    result["skipped"] = skipped
     return result
 
 

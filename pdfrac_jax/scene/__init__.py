@@ -15,6 +15,7 @@ from ._registry import SHAPES as SHAPES
 from ._registry import TIME_FUNCTIONS as TIME_FUNCTIONS
 from ._scene import Scene as Scene
 from ._schema import Spec as Spec
+from ._size import estimate_size as estimate_size
 from ._specs import BodySpec as BodySpec
 from ._specs import GridSpec as GridSpec
 from ._specs import InitialSpec as InitialSpec

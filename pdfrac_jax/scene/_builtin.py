@@ -4,6 +4,7 @@ import importlib.resources
 
 from .._errors import SceneError
 from ._scene import Scene
+from ._schema import _did_you_mean
 
 BUILTIN_SCENES = ("paper_branching", "paper_straight", "small")
 DEFAULT_SCENE = "paper_branching"
@@ -34,5 +35,6 @@ def load_scene(name_or_path: str | None = None) -> Scene:
     if not name.endswith(".toml"):
         raise SceneError(
             f"scene {name!r} is neither a built-in scene {BUILTIN_SCENES} nor a .toml file."
+            + _did_you_mean(name, BUILTIN_SCENES)
         )
     return Scene.from_toml(name)

@@ -1,6 +1,8 @@
 """The Scene: one typed, validated description of a run, and its one build into a Setup."""
 
+import math
 import tomllib
+import warnings
 
 import jax
 import jax.numpy as jnp
@@ -17,6 +19,7 @@ from .._model import Model
 from .._stability import stable_time_step
 from .._stepper import Simulation, initial_state
 from ._schema import Spec, check_choice
+from ._size import check_size
 from ._specs import (
     BodySpec,
     GridSpec,
@@ -29,6 +32,18 @@ from ._specs import (
     TimeSpec,
     require,
 )
+
+
+def _common_period(times: list[float], resolution: float = 1e-12) -> float | None:
+    """The largest period (s) of which every time is a whole multiple, on a grid of
+    `resolution`; None when a time is not on that grid."""
+    ticks = []
+    for t in times:
+        q = t / resolution
+        if abs(q - round(q)) > 1e-6 * q:
+            return None
+        ticks.append(round(q))
+    return math.gcd(*ticks) * resolution
 
 
 class Scene(Spec):
@@ -61,7 +76,17 @@ class Scene(Spec):
         lower, upper = shape.bounds()
         h = self.grid.spacing
         for i, crack in enumerate(self.precrack):
-            Segment(crack.start, crack.end).check_inside(shape, h, f"precrack[{i}]")
+            segment = Segment(crack.start, crack.end)
+            segment.check_inside(shape, h, f"precrack[{i}]")
+            length = float(np.linalg.norm(np.subtract(crack.end, crack.start)))
+            along = np.linspace(0.0, 1.0, max(2, int(np.ceil(4 * length / h)) + 1))[:, None]
+            points = np.asarray(crack.start) + along * np.subtract(crack.end, crack.start)
+            require(
+                bool(np.any(shape.contains(points))),
+                f"precrack[{i}] from {list(crack.start)} to {list(crack.end)} lies wholly "
+                "outside the material (in a hole or beyond the body), so it cuts no bond; "
+                "move it into the material or remove it.",
+            )
         for i, load in enumerate(self.load):
             require(
                 len(load.force) == shape.dimension,
@@ -125,10 +150,26 @@ class Scene(Spec):
             degradation=m.build_degradation(),
         )
 
+    def _requested_times(self) -> list[float]:
+        """The end and every save time or period the scene asks for (s)."""
+        out = self.output
+        times = [self.time.end]
+        for schedule in (out, *out.extra):
+            if schedule.every is not None:
+                times.append(schedule.every)
+            times.extend(t for t in schedule.times or () if t > 0)
+        return times
+
     def _time_step(self, dt_limit: float) -> float:
         t = self.time
         if t.dt is None:
-            return t.safety * dt_limit
+            # The largest dt <= safety x limit on which the end and every save time fall
+            # on a step exactly; when that needs dt below half the safe one, the safe dt.
+            safe = t.safety * dt_limit
+            period = _common_period(self._requested_times())
+            if period is not None and period >= 0.5 * safe:
+                return period / math.ceil(period / safe - 1e-9)
+            return safe
         if t.dt > dt_limit and not t.allow_unstable_dt:
             raise SceneError(
                 f"time.dt = {t.dt:.4g} s exceeds the stability limit {dt_limit:.4g} s of "
@@ -136,6 +177,32 @@ class Scene(Spec):
                 f"{t.safety} x limit), or set time.allow_unstable_dt = true to experiment."
             )
         return t.dt
+
+    def _warn_inexact_times(self, dt: float, n_steps: int) -> None:
+        """Say when the steps cannot land on a requested time (the run file's /time
+        holds the times used)."""
+        missed = []
+        if abs(n_steps * dt - self.time.end) > 1e-6 * self.time.end:
+            missed.append(f"time.end = {self.time.end:.6g} s -> {n_steps * dt:.6g} s")
+        for schedule in (self.output, *self.output.extra):
+            if schedule.every is not None:
+                used = max(1, round(schedule.every / dt)) * dt
+                if abs(used - schedule.every) > 1e-6 * schedule.every:
+                    missed.append(
+                        f"{schedule.section}.every = {schedule.every:.6g} s -> {used:.6g} s"
+                    )
+            for t in schedule.times or ():
+                used = round(t / dt) * dt
+                if abs(used - t) > 1e-6 * max(t, dt):
+                    missed.append(f"{schedule.section}.times: {t:.6g} s -> {used:.6g} s")
+        if missed:
+            warnings.warn(
+                f"with dt = {dt:.6g} s the steps miss requested times ({'; '.join(missed[:4])}"
+                f"{'; ...' if len(missed) > 4 else ''}); frames are saved at the nearest steps "
+                "(the run file's /time holds them). Omit time.dt, or give a dt that divides "
+                "them.",
+                stacklevel=3,
+            )
 
     def _initial_fields(self, points: np.ndarray):
         """(u0, v0) arrays [d, *grid] from [initial] (None where not given)."""
@@ -169,6 +236,7 @@ class Scene(Spec):
             SceneError: float64 without 64-bit JAX, or dt above the stability limit.
         """
         dtype = self.dtype
+        check_size(self, dtype)  # before allocating or compiling anything
         lattice = build_lattice(
             self.body.build(),
             self.grid.spacing,
@@ -184,12 +252,19 @@ class Scene(Spec):
         loads = []
         for spec in self.load:
             inside = spec.region.build().contains(points) & material
+            require(
+                bool(inside.any()),
+                f"load[{len(loads)}].region covers no node of the body, so the load would do "
+                "nothing; move the region onto the material (a band at least grid.spacing "
+                "thick) or remove the load.",
+            )
             field = np.zeros((lattice.dim,) + lattice.shape)
             for c in range(lattice.dim):
                 field[c][inside] = spec.force[c]
             loads.append(BodyForce(jnp.asarray(field, dtype), spec.build_time_function()))
         sim = Simulation(model, lattice, tuple(loads), jnp.asarray(dt, dtype))
         n_steps = int(np.ceil(self.time.end / dt - 1e-9))
+        self._warn_inexact_times(dt, n_steps)
         u0, v0 = self._initial_fields(points)
         return Setup(
             simulation=sim,

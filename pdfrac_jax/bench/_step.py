@@ -1,12 +1,5 @@
-"""`pdfrac bench`: time the full step on paper-like plates, against a plain NumPy baseline.
-
-For each grid (nodes ~30 k, 115 k = the paper's 480 x 240, 460 k; eps = 3 h) and each
-precision: compile time, median ms per full step (force + Verlet + instant breaking +
-energy sums, no saves, steady state), M bond-updates/s (unordered bonds x steps / s),
-bytes per node (state; state + static), the cost of one saved frame (u, damage, W, Z and
-energies, to host), the process's peak RSS, and the same step in plain NumPy (kept here
-as the baseline) with the ratio and the largest force difference between the two.
-"""
+"""The step benchmark (`pdfrac bench`): the JAX step against the NumPy baseline, per grid
+and precision, and the scan chunk-length sweep."""
 
 import resource
 import time
@@ -19,7 +12,7 @@ GRIDS = {"30k": (240, 120), "115k": (480, 240), "460k": (960, 480)}
 
 def paper_like_scene(nx: int, ny: int, precision: str):
     """The paper's plate (h = 2 mm, eps = 3h, dt = 5e-7 s) resized to nx x ny nodes."""
-    from .scene import Scene, load_scene
+    from ..scene import Scene, load_scene
 
     h = 2e-3
     d = load_scene("paper_branching").to_dict()
@@ -51,7 +44,7 @@ class NumpyStepper:
         self.beta = float(model.potential.beta)
         self.r_break = model.degradation.break_ratio * float(model.potential.critical_r)
         L = np.asarray(lat.bond_lengths(), dtype=np.float64)
-        from ._model import kernel, pair_energy_weight
+        from .._model import kernel, pair_energy_weight
 
         V = float(lat.node_volume())
         self.L = L
@@ -112,9 +105,9 @@ def _median_time(fn, repeats):
 
 def measure_step(name, precision, steps=50, repeats=5, numpy_steps=3) -> dict:
     """One row of `pdfrac bench`: the full step on grid `name` (a GRIDS key) in `precision`."""
-    from ._driver import compute_frame
-    from ._model import bond_gamma, bond_r, force_density
-    from ._stepper import advance, initial_state
+    from .._driver import compute_frame
+    from .._model import bond_gamma, bond_r, force_density
+    from .._stepper import advance, initial_state
 
     nx, ny = GRIDS[name]
     sim = paper_like_scene(nx, ny, precision).build().simulation
@@ -231,7 +224,7 @@ def precision_ratio(grid: str, steps: int = 50, rounds: int = 15) -> dict:
     50-step chunks of both precisions, `rounds` times, and taking the median of the
     per-round ratios keeps the comparison fair.
     """
-    from ._stepper import advance, initial_state
+    from .._stepper import advance, initial_state
 
     states = {}
     for precision in ("float32", "float64"):
@@ -262,7 +255,7 @@ def bench_chunks(
     out=print,
 ):
     """ms/step against the scan chunk length, with and without donating the state's buffers."""
-    from ._stepper import advance, advance_donated, initial_state
+    from .._stepper import advance, advance_donated, initial_state
 
     if precision == "float64":
         jax.config.update("jax_enable_x64", True)
@@ -287,57 +280,4 @@ def bench_chunks(
             ms = 1e3 * _median_time(run, repeats) / (calls * chunk)
             rows.append(dict(chunk=chunk, mode=name, ms_per_step=ms))
             out(f"  chunk {chunk:4d} {name:8s} {ms:6.2f} ms/step")
-    return rows
-
-
-def bench_paper_run(repeats: int = 1, out=print) -> list[dict]:
-    """The built-in default scene (the paper's 0.3e9 plate, 1800 steps) end to end, cold.
-
-    Two variants: its default saves (u, damage, W, Z every 50 us, damage every 5 us) and
-    the paper's 19 frames only. Each run is in a fresh process (nothing compiled, no
-    persistent cache), timed as the solver's wall time (compile included) and as the
-    whole `pdfrac run` command (imports, scene, initial state, HDF5 writing).
-    """
-    import os
-    import subprocess
-    import sys
-    import tempfile
-
-    import h5py
-
-    from .scene import Scene, load_scene
-
-    rows = []
-    with tempfile.TemporaryDirectory() as tmp:
-        full = load_scene().to_dict()
-        frames_only = dict(full)
-        frames_only["output"] = {k: v for k, v in full["output"].items() if k != "extra"}
-        scenes = {"default saves": None, "19 frames only": os.path.join(tmp, "frames.toml")}
-        with open(scenes["19 frames only"], "w") as f:
-            f.write(Scene.from_dict(frames_only).to_toml())
-        out(f"paper run (default scene, cold, fresh process each, {repeats} run(s) each):")
-        for name, toml in scenes.items():
-            for _ in range(repeats):
-                h5 = os.path.join(tmp, "run.h5")
-                cmd = [sys.executable, "-m", "pdfrac_jax.cli", "run", "-q", "-o", h5]
-                cmd += ["--compile-cache", "off"] + ([toml] if toml else [])
-                t0 = time.perf_counter()
-                subprocess.run(cmd, check=True, capture_output=True)
-                command_s = time.perf_counter() - t0
-                with h5py.File(h5) as f:
-                    solve_s = float(f.attrs["wall_time_s"])
-                    compile_s = float(f.attrs["compile_time_s"])
-                    n_frames = int(f["time"].shape[0])
-                row = dict(
-                    variant=name,
-                    frames=n_frames,
-                    solve_s=solve_s,
-                    compile_s=compile_s,
-                    command_s=command_s,
-                )
-                rows.append(row)
-                out(
-                    f"  {name:15s} {n_frames:4d} frames: solver {solve_s:6.2f} s (step "
-                    f"compilation {compile_s:4.2f} s), whole command {command_s:6.2f} s"
-                )
     return rows

@@ -1,0 +1,66 @@
+"""Reading a run file back (also one still being written, or left by a killed run)."""
+
+import dataclasses
+import os
+
+import h5py
+import numpy as np
+
+from .._errors import RunFileError
+from ._layout import from_file_layout, open_run_file
+
+
+@dataclasses.dataclass(frozen=True)
+class RunData:
+    """A run file read back: node coordinates x, y (m), the scene's TOML text, the frame
+    times (s), energies {name: [n_frames]} (J/m), per field its times and values in the
+    solver's layout ([frame, (d,) nx, ny]), and whether the run completed (else `status`
+    says how it stopped)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    scene_toml: str
+    times: np.ndarray
+    energies: dict
+    field_times: dict
+    fields: dict
+    completed: bool = True
+    status: str = "completed"
+
+
+def read_run(path: str) -> RunData:
+    """Read a run file written by `solve(..., output=path)` or `pdfrac run`.
+
+    Arguments:
+        path: the HDF5 file (also one left by a killed run: it holds the frames flushed
+            before the kill).
+
+    Returns:
+        RunData with every field and energy series written so far.
+
+    Raises:
+        RunFileError: the file is missing or is not a run file.
+    """
+    if not os.path.isfile(path) or not h5py.is_hdf5(path):
+        raise RunFileError(f"run file {path!r} is missing or not an HDF5 file.")
+    with open_run_file(path, "r") as f:
+        if "fields" not in f or "time" not in f:
+            raise RunFileError(f"{path!r} is an HDF5 file but not a pdfrac run file.")
+        fields, field_times = {}, {}
+        n_frames = f["time"].shape[0]
+        for name, group in f["fields"].items():
+            n = min(group["values"].shape[0], group["time"].shape[0])
+            fields[name] = from_file_layout(name, group["values"][:n])
+            field_times[name] = group["time"][:n]
+        scene = f["scene"][()]
+        return RunData(
+            x=f["grid/x"][:],
+            y=f["grid/y"][:],
+            scene_toml=scene.decode() if isinstance(scene, bytes) else str(scene),
+            times=f["time"][:n_frames],
+            energies={k: v[:n_frames] for k, v in f["energies"].items()},
+            field_times=field_times,
+            fields=fields,
+            completed=bool(f.attrs.get("completed", True)),
+            status=str(f.attrs.get("status", "completed")),
+        )

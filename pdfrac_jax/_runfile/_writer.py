@@ -1,0 +1,215 @@
+"""The run-file writer: layout first, then frames appended and flushed one by one,
+restart points, and the outcome recorded at close."""
+
+import contextlib
+import os
+import time
+
+import h5py
+import numpy as np
+
+from .._errors import RunFileError, RunInterrupted, SimulationError
+from .._fields import ENERGY_NAMES, ENERGY_UNITS, FIELDS
+from ._layout import Series, check_output, new_series, open_run_file, to_file_layout
+from ._restart import RestartSlots
+from ._xdmf import write_xdmf
+
+
+class H5Writer:
+    """Appends frames to a run file as they come; every frame is flushed (durable) at once.
+
+    All datasets exist before the first frame (a frame then only appends rows): their
+    shapes and dtypes come from `frame_shapes` ({field or "energies": ShapeDtypeStruct,
+    as `jax.eval_shape` of the frame gives}), the planned frame counts `planned` ({field:
+    n}) size the per-frame views, and `state` (host arrays) the restart slots.
+    Use `H5Writer.create` for a new run and `H5Writer.reopen` to resume one.
+    """
+
+    def __init__(self, path: str, file: h5py.File, lattice):
+        self.path = path
+        self.file = file
+        self.lattice = lattice
+        self.restart = RestartSlots(file)
+        self._xdmf_written = -np.inf
+        names = ["time"] + [f"energies/{k}" for k in file["energies"]]
+        for field in file["fields"]:
+            names += [f"fields/{field}/values", f"fields/{field}/time"]
+        self.series = {name: Series(file[name]) for name in names}
+
+    @classmethod
+    def create(
+        cls,
+        path: str,
+        *,
+        lattice,
+        frame_shapes: dict,
+        planned: dict[str, int],
+        state: dict,
+        scene_toml: str,
+        title: str,
+        version: str,
+        parameters: dict[str, tuple[float, str]],
+        overwrite: bool = False,
+    ) -> "H5Writer":
+        """A new run file at `path` holding the layout, the parameters and a restart point
+        at the start `state`; built under a temporary name and renamed into place."""
+        if lattice.dim != 2:
+            raise NotImplementedError("HDF5 output is written for 2D scenes only.")
+        check_output(path, overwrite=overwrite)
+        folder, name = os.path.split(os.path.abspath(path))
+        partial = os.path.join(folder, f".{name}.{os.getpid()}.partial")
+        f = open_run_file(partial, "w")
+        try:
+            cls._layout(f, lattice, frame_shapes, planned, scene_toml, title, version, parameters)
+            RestartSlots.create(f, state, series=cls._series_names(planned))
+            f.flush()
+            writer = cls(path, f, lattice)
+            writer.restart.write(state, writer.rows())
+            os.replace(partial, path)
+        except BaseException:
+            f.close()
+            with contextlib.suppress(OSError):
+                os.remove(partial)
+            raise
+        return writer
+
+    @classmethod
+    def reopen(cls, path: str, *, lattice) -> tuple["H5Writer", dict]:
+        """An interrupted run file opened to continue: truncated to its newest restart
+        point, whose state (host arrays by State field name) is returned."""
+        check_output(path, resume=True)
+        f = open_run_file(path, "r+")
+        try:
+            if "restart" not in f:
+                raise RunFileError(f"--resume {path!r}: the file holds no restart point.")
+            if bool(f.attrs.get("completed", False)):
+                raise RunFileError(f"--resume {path!r}: the run is already complete.")
+            f.attrs["status"] = "running (resumed)"
+            f.flush()
+            f.flush()
+            writer = cls(path, f, lattice)
+            state, rows = writer.restart.read()
+            writer._truncate(rows)
+        except BaseException:
+            f.close()
+            raise
+        return writer, state
+
+    @staticmethod
+    def _series_names(planned: dict[str, int]) -> tuple[str, ...]:
+        return ("time",) + tuple(f"fields/{name}/values" for name in planned)
+
+    @staticmethod
+    def _layout(f, lattice, frame_shapes, planned, scene_toml, title, version, parameters):
+        f.attrs["title"] = title
+        f.attrs["package"] = "pdfrac_jax"
+        f.attrs["version"] = version
+        f.attrs["units"] = "SI (m, s, kg); energies per unit thickness (J/m) in 2D"
+        f.attrs["completed"] = False
+        f.attrs["status"] = "running"
+        f.create_dataset("scene", data=scene_toml, dtype=h5py.string_dtype())
+        x, y = lattice.coordinates()
+        g = f.create_group("grid")
+        for name, data in (("x", x), ("y", y)):
+            ds = g.create_dataset(name, data=data)
+            ds.attrs["units"] = "m"
+        g.create_dataset("material", data=np.asarray(lattice.material).T.astype(np.uint8))
+        g.attrs["spacing"] = float(lattice.spacing)
+        g.attrs["horizon"] = float(lattice.horizon)
+        p = f.create_group("parameters")
+        for name, (value, unit) in parameters.items():
+            ds = p.create_dataset(name, data=value)
+            ds.attrs["units"] = unit
+        new_series(f, "time", np.float64, "s")
+        f.create_group("fields")
+        f.create_group("energies")
+        if "energies" in frame_shapes:
+            for key in ENERGY_NAMES:
+                new_series(f, f"energies/{key}", frame_shapes["energies"][key].dtype, ENERGY_UNITS)
+        for name, count in planned.items():
+            spec = FIELDS[name]
+            shape = frame_shapes[name].shape
+            shape = shape[1:][::-1] + shape[:1] if spec.vector else shape[::-1]
+            values = new_series(
+                f,
+                f"fields/{name}/values",
+                frame_shapes[name].dtype,
+                spec.units,
+                shape,
+                spec.compress,
+            )
+            new_series(f, f"fields/{name}/time", np.float64, "s")
+            for k in range(count):
+                view = h5py.VirtualLayout(shape=(1,) + shape, dtype=values.dtype)
+                view[0] = h5py.VirtualSource(".", values.name, shape=(count,) + shape)[k]
+                f.create_virtual_dataset(f"frames/{name}/{k}", view, fillvalue=np.nan)
+
+    def rows(self) -> tuple[int, ...]:
+        """The number of frames written, per series (/time, then each field's values)."""
+        return tuple(self.series[name].n for name in self.restart.series)
+
+    def _truncate(self, rows) -> None:
+        """Drop what was written after a restart point (its frames are recomputed)."""
+        n_frames = rows[0]
+        for name, n in zip(self.restart.series, rows, strict=True):
+            self.series[name].truncate(n)
+            if name.startswith("fields/"):
+                self.series[name.replace("/values", "/time")].truncate(n)
+        for name, series in self.series.items():
+            if name.startswith("energies/"):
+                series.truncate(n_frames)
+        self.file.flush()
+
+    def write_frame(self, t: float, frame: dict) -> None:
+        series = self.series
+        series["time"].append(t)
+        for name, value in frame.items():
+            if name == "energies":
+                for key in ENERGY_NAMES:
+                    series[f"energies/{key}"].append(value[key])
+            else:
+                series[f"fields/{name}/values"].append(to_file_layout(name, value))
+                series[f"fields/{name}/time"].append(t)
+        self.file.flush()  # the frame is durable from here on
+        # The XDMF sidecar is rewritten whole: keep that off the per-frame path.
+        if time.monotonic() - self._xdmf_written > 5.0:
+            self.write_xdmf()
+
+    def write_restart(self, state: dict) -> None:
+        """A restart point at `state` (host arrays by State field name), after its frame."""
+        self.restart.write(state, self.rows())
+
+    def write_xdmf(self) -> None:
+        write_xdmf(self.file, self.path, self.lattice)
+        self._xdmf_written = time.monotonic()
+
+    def close(self, *, completed: bool = False, status: str = "", attrs: dict | None = None):
+        """Close the file and record the outcome (root attributes `completed`, `status`
+        and `attrs`)."""
+        if self.file is None:
+            return
+        f = self.file
+        try:
+            self.write_xdmf()
+            f.attrs["completed"] = completed
+            f.attrs["status"] = status or ("completed" if completed else "stopped")
+            for k, v in (attrs or {}).items():
+                f.attrs[k] = v
+        finally:
+            f.close()
+            self.file = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        if self.file is not None:
+            if exc is None:
+                reason = "stopped"
+            elif isinstance(exc, RunInterrupted):
+                reason = str(exc)
+            elif isinstance(exc, SimulationError):
+                reason = f"stopped: {exc}"
+            else:
+                reason = f"failed: {type(exc).__name__}: {exc}"
+            self.close(completed=False, status=reason.splitlines()[0][:500])

@@ -1,0 +1,107 @@
+"""What a scene will cost, estimated from its numbers alone: refused or warned about
+before anything is allocated or compiled."""
+
+import math
+import os
+import warnings
+
+import numpy as np
+
+from .._errors import SceneError
+from .._lattice import half_offsets
+
+# Peak memory of a run, fitted to the measured peak RSS of 200-step runs (README, "What
+# a run needs": 5e3 to 9.4e5 nodes, m = 3 to 8, float32 and float64; within 15%): per
+# node and half bond the state, lattice and step temporaries (bond strains, slopes,
+# degradation factors on the padded grid, the scan's double buffer), as (bytes,
+# multiples of the float size b); per half offset the compilation of the unrolled step.
+BYTES_PER_BOND = (24.0, 3.0)
+BYTES_PER_NODE = (0.0, 10.0)
+COMPILE_BYTES_PER_OFFSET = 4.5 * 2**20
+BASE_BYTES = 380 * 2**20  # Python, JAX and XLA themselves
+# Compiling a step unrolls its half-offset loop: seconds per half offset, measured
+# (see the README); a warning from this many half offsets on.
+COMPILE_S_PER_OFFSET = 0.11
+WARN_OFFSETS = 100
+
+
+def available_memory() -> int | None:
+    """Bytes a run may use: $PDFRAC_MEMORY_BYTES if set, else the cgroup limit or the
+    machine's available memory, whichever is smaller."""
+    if os.environ.get("PDFRAC_MEMORY_BYTES"):
+        return int(float(os.environ["PDFRAC_MEMORY_BYTES"]))
+    limits = []
+    try:
+        with open("/sys/fs/cgroup/memory.max") as f:
+            text = f.read().strip()
+        if text.isdigit():
+            limits.append(int(text))
+    except OSError:
+        pass
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    limits.append(int(line.split()[1]) * 1024)
+    except OSError:
+        pass
+    return min(limits) if limits else None
+
+
+def offset_count(ratio: float, dim: int) -> int:
+    """Half offsets of the stencil: exact up to m = 64, pi m^2 / 2 (2D) beyond."""
+    if ratio <= 64:
+        return len(half_offsets(ratio, dim))
+    return int(math.pi * ratio**2 / 2) if dim == 2 else int(2 * math.pi * ratio**3 / 3)
+
+
+def estimate(scene, itemsize: int) -> dict:
+    """Nodes, half offsets, peak bytes and compile seconds of a scene's run."""
+    lower, upper = scene.body.build().bounds()
+    h = scene.grid.spacing
+    nodes = math.prod(max(1, round((hi - lo) / h)) for lo, hi in zip(lower, upper, strict=True))
+    n_off = offset_count(scene.grid.horizon / h, len(lower))
+    per_node = n_off * (BYTES_PER_BOND[0] + BYTES_PER_BOND[1] * itemsize)
+    per_node += BYTES_PER_NODE[0] + BYTES_PER_NODE[1] * itemsize
+    return dict(
+        nodes=nodes,
+        offsets=n_off,
+        peak_bytes=BASE_BYTES + COMPILE_BYTES_PER_OFFSET * n_off + nodes * per_node,
+        compile_s=COMPILE_S_PER_OFFSET * n_off,
+    )
+
+
+def estimate_size(scene) -> dict:
+    """What a scene's run will need, from its numbers alone (nothing is built).
+
+    Returns:
+        A dict: nodes (of the grid), offsets (half offsets of the stencil), peak_bytes
+        (estimated peak memory of `pdfrac run`, B) and compile_s (estimated seconds to
+        compile its step).
+    """
+    return estimate(scene, 8 if scene.precision == "float64" else 4)
+
+
+def check_size(scene, dtype) -> dict:
+    """Refuse a scene whose estimated peak memory exceeds what this machine has, and
+    warn when its stencil is so wide that compiling the step takes minutes."""
+    est = estimate(scene, np.dtype(dtype).itemsize)
+    if est["offsets"] >= WARN_OFFSETS:
+        ratio = scene.grid.horizon / scene.grid.spacing
+        warnings.warn(
+            f"grid.horizon / grid.spacing = {ratio:.3g} gives {est['offsets']} half offsets: "
+            f"compiling the step will take about {est['compile_s'] / 60:.1f} min (and each step "
+            f"~{est['offsets'] / offset_count(3.0, 2):.0f}x the cost of the seed's m = 3); "
+            "m = 3 to 6 is usual.",
+            stacklevel=3,
+        )
+    gib = 2**30
+    free = available_memory()
+    if free is not None and est["peak_bytes"] > free:
+        raise SceneError(
+            f"this scene needs about {est['peak_bytes'] / gib:.1f} GiB ({est['nodes']:.3g} "
+            f"nodes x {est['offsets']} half bonds), more than the {free / gib:.1f} GiB this "
+            "machine has available; use a larger grid.spacing or a smaller body (or set "
+            "PDFRAC_MEMORY_BYTES to what a run may use if the estimate is wrong for your machine)."
+        )
+    return est

@@ -1,0 +1,238 @@
+"""The bad inputs a user can give, and the one-line message each must get.
+
+Used by tests/test_bad_inputs.py; `python tests/bad_inputs.py` runs every case and prints
+the README's table ("What a bad input gets") from what the code says today.
+Each case: (what was tried, how, expected message pattern). "how" is either a change to
+the small built-in scene ({dotted key: value}, None deletes) that `Scene.from_dict(...)
+.build()` must refuse with SceneError, or a `pdfrac` command line (with {tmp} for a
+scratch folder, {scene} for a valid scene file, {run} for a finished run file) that must
+exit 2 with "pdfrac: error: <message>" as its only line.
+"""
+
+import contextlib
+import copy
+import io
+import os
+import pathlib
+import sys
+import tomllib
+
+NAN, INF = float("nan"), float("inf")
+
+SCENE_CASES = [
+    ("end = true", {"time.end": True}, r"time.end = true is not a number"),
+    ("spacing = true", {"grid.spacing": True}, r"grid.spacing = true is not a number"),
+    ('spacing = "0.002"', {"grid.spacing": "0.002"}, r'grid.spacing = "0.002" is not a number'),
+    ('energies = "no"', {"output.energies": "no"}, r'output.energies = "no" is not true or false'),
+    (
+        'allow_unstable_dt = "no"',
+        {"time.allow_unstable_dt": "no"},
+        r'time.allow_unstable_dt = "no" is not true or false',
+    ),
+    ('check_every = "10"', {"time.check_every": "10"}, r"time.check_every = \"10\" is not an int"),
+    ("check_every = 1.5", {"time.check_every": 1.5}, r"time.check_every = 1.5 is not an integer"),
+    ('fields = "damage"', {"output.fields": "damage"}, r"output.fields = \"damage\" is not a list"),
+    ('fields = ["damgae"]', {"output.fields": ["damgae"]}, r"Did you mean 'damage'"),
+    ("misspelt key", {"material.fracture_enrgy": 135.0}, r"Did you mean 'fracture_energy'"),
+    (
+        "three influence_exponents",
+        {"model.influence_exponents": [1, 2, 3]},
+        r"model.influence_exponents = \[1, 2, 3\] is not a list of 2 numbers",
+    ),
+    ("3-component velocity", {"initial.velocity": [1, 2, 3]}, r"needs 2 components"),
+    (
+        "displacement gradient 1 x 3",
+        {"initial.displacement_gradient": [[1, 2, 3]]},
+        r"must be a 2 x 2 matrix",
+    ),
+    ("NaN in the initial velocity", {"initial.velocity": [NAN, 0.0]}, r"must be finite"),
+    (
+        "inf in the displacement gradient",
+        {"initial.displacement_gradient": [[INF, 0.0], [0.0, 0.0]]},
+        r"must be finite",
+    ),
+    ("negative spacing", {"grid.spacing": -0.002}, r"grid.spacing = -0.002 must be a positive"),
+    ("horizon below spacing", {"grid.horizon": 0.001}, r"must exceed grid.spacing"),
+    ("force = inf", {"load.0.force": [0.0, INF]}, r"load\[0\].force = .* must be finite"),
+    (
+        "load region covering no node",
+        {"load.0.region": {"shape": "rectangle", "lower": [1.0, 1.0], "upper": [2.0, 2.0]}},
+        r"load\[0\].region covers no node of the body",
+    ),
+    (
+        "pre-crack inside a hole",
+        {
+            "body.subtract": [{"shape": "circle", "center": [0.1, 0.05], "radius": 0.03}],
+            "precrack.0.start": [0.09, 0.05],
+            "precrack.0.end": [0.11, 0.05],
+        },
+        r"precrack\[0\] .* lies wholly outside the material",
+    ),
+    ("dt above the limit", {"time.dt": 1e-6}, r"time.dt = 1e-06 s exceeds the stability limit"),
+    (
+        "a 1e5 x 5e4 grid (spacing = 2e-6)",
+        {"grid.spacing": 2e-6, "grid.horizon": 6e-6},
+        r"this scene needs about .* GiB .* more than the .* GiB this machine has",
+    ),
+    ('precision = "float16"', {"precision": "float16"}, r"precision = 'float16' is not one of"),
+    ('degradation = "instant"', {"model.degradation": "instant"}, r"Did you mean 'instant_break'"),
+]
+
+CLI_CASES = [
+    ("missing scene file", ["run", "{tmp}/nope.toml"], r"scene file .* cannot be read"),
+    ("binary scene file", ["run", "{tmp}/binary.toml"], r"scene file .* cannot be read"),
+    ("scene file is a folder", ["run", "{tmp}/folder.toml"], r"scene file .* cannot be read"),
+    ("TOML syntax error", ["run", "{tmp}/broken.toml"], r"scene TOML does not parse"),
+    ("unknown built-in scene", ["run", "smal"], r"neither a built-in scene .*Did you mean 'small'"),
+    (
+        "output in a missing folder",
+        ["run", "{scene}", "-o", "{tmp}/missing/run.h5"],
+        r"the folder .* does not exist",
+    ),
+    ("output is a folder", ["run", "{scene}", "-o", "{tmp}/outdir.h5"], r"is a folder"),
+    ("output exists", ["run", "{scene}", "-o", "{run}"], r"exists; pass --overwrite"),
+    ("output is the scene file", ["run", "{scene}", "-o", "{scene}"], r"does not end in .h5"),
+    (
+        "--overwrite of a non-HDF5 file",
+        ["run", "{scene}", "-o", "{tmp}/notes.h5", "--overwrite"],
+        r"is not an HDF5 run file; it is never replaced",
+    ),
+    ("--resume of a missing file", ["run", "--resume", "{tmp}/gone.h5"], r"no such file"),
+    ("--resume of a completed run", ["run", "--resume", "{run}"], r"already complete"),
+    ("figures of a non-HDF5 file", ["figures", "{scene}"], r"missing or not an HDF5 file"),
+]
+
+
+# Inputs that are accepted but said something about: a warning before compiling, or a
+# run stopped with the step (changes to the small scene, as above).
+WARNING_CASES = [
+    ("horizon = 0.1 at spacing = 0.002 (m = 50)", {"grid.horizon": 0.1}, r"3912 half offsets"),
+    ("dt that misses the save times", {"time.dt": 3e-7}, r"the steps miss requested times"),
+]
+RUN_CASES = [
+    (
+        "force = 1e30 (float32)",
+        {"load.0.force": [0.0, 1e30], "load.1.force": [0.0, -1e30]},
+        r"non-finite energy at step",
+    ),
+]
+
+
+def set_key(data: dict, dotted: str, value) -> None:
+    keys = dotted.split(".")
+    for key in keys[:-1]:
+        data = data[int(key)] if key.isdigit() else data.setdefault(key, {})
+    last = keys[-1]
+    if value is None:
+        del data[last]
+    else:
+        data[int(last) if last.isdigit() else last] = value
+
+
+def scene_dict(changes: dict) -> dict:
+    from pdfrac_jax.scene import builtin_scene_text
+
+    data = copy.deepcopy(tomllib.loads(builtin_scene_text("small")))
+    for key, value in changes.items():
+        set_key(data, key, value)
+    return data
+
+
+def prepare(tmp: pathlib.Path) -> dict:
+    """The files the CLI cases name; returns the placeholders."""
+    from pdfrac_jax.cli import main
+    from pdfrac_jax.scene import builtin_scene_text
+
+    scene = tmp / "scene.toml"
+    short = builtin_scene_text("small").replace("end = 100e-6", "end = 2e-6")
+    scene.write_text(short)
+    (tmp / "binary.toml").write_bytes(bytes(range(256)))
+    (tmp / "folder.toml").mkdir(exist_ok=True)
+    (tmp / "outdir.h5").mkdir(exist_ok=True)
+    (tmp / "broken.toml").write_text("[grid\nspacing = 1\n")
+    (tmp / "notes.h5").write_text("my notes, not a run file\n")
+    run = tmp / "done.h5"
+    if not run.exists():
+        with contextlib.redirect_stderr(io.StringIO()):
+            assert main(["run", str(scene), "-o", str(run), "-q", "--compile-cache", "off"]) == 0
+    return dict(tmp=str(tmp), scene=str(scene), run=str(run))
+
+
+def run_cli(argv: list[str], places: dict) -> tuple[int, str]:
+    from pdfrac_jax.cli import main
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        rc = main([a.format(**places) for a in argv])
+    return rc, err.getvalue()
+
+
+def scene_message(changes: dict) -> str:
+    import pdfrac_jax as pf
+
+    try:
+        pf.Scene.from_dict(scene_dict(changes)).build()
+    except pf.SceneError as exc:
+        return str(exc)
+    return "(accepted)"
+
+
+def warning_message(changes: dict) -> str:
+    """The warning a scene gets before it is built (nothing is compiled here)."""
+    import warnings
+
+    import pdfrac_jax as pf
+    from pdfrac_jax.scene import estimate_size
+
+    scene = pf.Scene.from_dict(scene_dict(changes))
+    wide = estimate_size(scene)["offsets"] >= 100
+    saved = os.environ.get("PDFRAC_MEMORY_BYTES")
+    if wide:  # keep the build from compiling for minutes: a refusal stops it after the warning
+        os.environ["PDFRAC_MEMORY_BYTES"] = "1"
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                scene.build()
+            except pf.SceneError:
+                if not wide:
+                    raise
+    finally:
+        os.environ.pop("PDFRAC_MEMORY_BYTES", None)
+        if saved is not None:
+            os.environ["PDFRAC_MEMORY_BYTES"] = saved
+    return "warning: " + "; ".join(str(w.message) for w in caught)
+
+
+def run_message(changes: dict) -> str:
+    import pdfrac_jax as pf
+
+    try:
+        pf.solve(pf.Scene.from_dict(scene_dict(changes)).build())
+    except pf.SimulationError as exc:
+        return str(exc)
+    return "(ran to the end)"
+
+
+def markdown_table() -> str:
+    import tempfile
+
+    rows = ["| input | message |", "|---|---|"]
+    for label, changes, _ in SCENE_CASES:
+        rows.append(f"| {label} | {scene_message(changes)} |")
+    for label, changes, _ in WARNING_CASES:
+        rows.append(f"| {label} | {warning_message(changes)} |")
+    for label, changes, _ in RUN_CASES:
+        rows.append(f"| {label} | {run_message(changes)} |")
+    with tempfile.TemporaryDirectory() as tmp:
+        places = prepare(pathlib.Path(tmp))
+        for label, argv, _ in CLI_CASES:
+            _, err = run_cli(argv, places)
+            line = err.strip().splitlines()[-1] if err.strip() else "(nothing)"
+            rows.append(f"| {label} | {line.replace(tmp, '/tmp/x')} |")
+    return "\n".join(r.replace("\n", " ") for r in rows)
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, os.path.dirname(__file__))
+    print(markdown_table())

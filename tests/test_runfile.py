@@ -1,0 +1,246 @@
+"""Nothing lost: frames durable as written, runs killed or interrupted at random moments
+resume bit for bit, the outcome recorded, the XDMF sidecar opens in ParaView."""
+
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+import pdfrac_jax as pf
+from pdfrac_jax.scene import builtin_scene_text
+
+# ~3100 steps of the small plate (2-3 s of stepping): long enough to be killed mid-run.
+LONG = builtin_scene_text("small").replace("end = 100e-6", "end = 1500e-6")
+
+
+def _pdfrac(*args, cache):
+    return [sys.executable, "-m", "pdfrac_jax", *args, "-q", "--compile-cache", cache]
+
+
+def _datasets(path, skip=("restart",)):
+    out = {}
+    with h5py.File(path, "r") as f:
+
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset) and not name.startswith(skip):
+                out[name] = obj[()]
+
+        f.visititems(visit)
+    return out
+
+
+def _assert_identical(a, b):
+    da, db = _datasets(a), _datasets(b)
+    assert sorted(da) == sorted(db)
+    for name in da:
+        x, y = np.asarray(da[name]), np.asarray(db[name])
+        assert x.dtype == y.dtype and x.shape == y.shape, name
+        assert x.tobytes() == y.tobytes(), f"{name} differs"
+
+
+@pytest.fixture(scope="module")
+def long_run(tmp_path_factory):
+    """The uninterrupted reference, run the way the CLI runs (float32, no x64)."""
+    tmp = tmp_path_factory.mktemp("runfile")
+    scene = tmp / "long.toml"
+    scene.write_text(LONG)
+    cache = str(tmp / "xla")
+    ref = tmp / "reference.h5"
+    subprocess.run(_pdfrac("run", str(scene), "-o", str(ref), cache=cache), check=True)
+    return dict(tmp=tmp, scene=scene, cache=cache, reference=ref)
+
+
+def _wait_for(path, timeout=60.0):
+    end = time.monotonic() + timeout
+    while not os.path.exists(path):
+        assert time.monotonic() < end, f"{path} never appeared"
+        time.sleep(0.02)
+
+
+def test_kill_at_random_moments_then_resume_is_bit_identical(long_run, tmp_path):
+    rng = random.Random(int(os.environ.get("PDFRAC_KILL_SEED", "14")))
+    kills = int(os.environ.get("PDFRAC_KILLS", "3"))
+    out = tmp_path / "killed.h5"
+    ref = _datasets(long_run["reference"])
+    cache = long_run["cache"]
+    args = ["run", str(long_run["scene"]), "-o", str(out), "--restart-every", "0"]
+    completed, delays, frames_left = False, [], []
+    for attempt in range(kills + 1):
+        if attempt == 0 or not out.exists():
+            command = _pdfrac(*args, "--overwrite", cache=cache)
+        else:
+            command = _pdfrac("run", "--resume", str(out), "--restart-every", "0", cache=cache)
+        proc = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
+        if attempt < kills:
+            if attempt == 0:
+                _wait_for(out)
+            delay = rng.uniform(0.0, 1.5) if attempt == 0 else rng.uniform(1.5, 3.5)
+            delays.append(round(delay, 3))
+            time.sleep(delay)
+            proc.send_signal(signal.SIGKILL)
+        _, err = proc.communicate(timeout=300)
+        if proc.returncode == 0:
+            completed = True
+            break
+        assert proc.returncode == -signal.SIGKILL, err
+        if out.exists():
+            # What a kill leaves is readable, marked incomplete, and every frame in it
+            # equals the uninterrupted run's (durable as written).
+            run = pf.read_run(str(out))
+            assert not run.completed
+            n = len(run.times)
+            frames_left.append(n)
+            assert ref["time"][:n].tobytes() == run.times.tobytes()
+            n_damage = len(run.field_times["damage"])
+            with h5py.File(out, "r") as f:
+                values = f["fields/damage/values"][:n_damage]
+            assert values.tobytes() == ref["fields/damage/values"][:n_damage].tobytes()
+    if not completed:  # the last kill came too late to matter: finish the run
+        subprocess.run(
+            _pdfrac("run", "--resume", str(out), cache=cache), check=True, capture_output=True
+        )
+    print(f"kill delays (s): {delays}; frames in the file after each kill: {frames_left}")
+    assert any(0 < n < len(ref["time"]) for n in frames_left)  # a kill landed mid-run
+    _assert_identical(long_run["reference"], out)
+    with h5py.File(out, "r") as f:
+        assert bool(f.attrs["completed"]) and f.attrs["status"] == "completed"
+    assert not [p for p in os.listdir(tmp_path) if p.endswith(".partial")]
+
+
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_signal_stops_at_a_chunk_with_one_line_then_resume_matches(
+    long_run, tmp_path, signum, code
+):
+    out = tmp_path / "stopped.h5"
+    cache = long_run["cache"]
+    args = _pdfrac("run", str(long_run["scene"]), "-o", str(out), cache=cache)
+    proc = subprocess.Popen(args, stderr=subprocess.PIPE, text=True)
+    _wait_for(out)
+    time.sleep(1.0)
+    proc.send_signal(signum)
+    _, err = proc.communicate(timeout=120)
+    if proc.returncode == 0:
+        pytest.skip("the run finished before the signal arrived (a very fast machine)")
+    lines = [line for line in err.splitlines() if line.strip()]
+    name = signal.Signals(signum).name
+    assert proc.returncode == code and "Traceback" not in err, err
+    assert lines[-1].startswith(f"pdfrac: interrupted by {name} at step ")
+    assert lines[-1].endswith(f"continue with: pdfrac run --resume {out}")
+    run = pf.read_run(str(out))
+    assert not run.completed and run.status.startswith(f"interrupted by {name}")
+    subprocess.run(_pdfrac("run", "--resume", str(out), cache=cache), check=True)
+    _assert_identical(long_run["reference"], out)
+
+
+def test_resume_from_python_continues_the_same_setup(tmp_path):
+    scene = pf.Scene.from_toml(builtin_scene_text("small"))
+    setup = scene.build()
+    whole = tmp_path / "whole.h5"
+    pf.solve(setup, output=str(whole))
+    part = tmp_path / "part.h5"
+    stop_at = {"n": 0}
+
+    def stop_after_four_frames(t, frame):
+        stop_at["n"] += 1
+        if stop_at["n"] == 4:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    with pytest.raises(pf.RunInterrupted) as err:
+        pf.solve(setup, output=str(part), on_frame=stop_after_four_frames, restart_every=None)
+    assert err.value.signal_name == "SIGINT" and 0 < err.value.step < setup.n_steps
+    with pytest.raises(pf.RunFileError, match="exists; pass --overwrite"):
+        pf.solve(setup, output=str(part))
+    sol = pf.solve(setup, output=str(part), resume=True)
+    assert int(sol.state.step) == setup.n_steps
+    _assert_identical(whole, part)
+    other = pf.Scene.from_dict(
+        {**scene.to_dict(), "grid": {"spacing": 0.004, "horizon": 0.012}}
+    ).build()
+    shutil.copy(part, tmp_path / "again.h5")
+    with h5py.File(tmp_path / "again.h5", "r+") as f:
+        f.attrs["completed"] = False
+    with pytest.raises(pf.RunFileError, match="resume with the scene it was run with"):
+        pf.solve(other, output=str(tmp_path / "again.h5"), resume=True)
+
+
+def test_run_file_locked_by_another_writer_is_not_replaced(tmp_path):
+    path = tmp_path / "busy.h5"
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import h5py, sys, time; f = h5py.File(sys.argv[1], 'w'); f.flush(); "
+            "print('open', flush=True); time.sleep(60)",
+            str(path),
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == "open"
+        setup = pf.Scene.from_toml(builtin_scene_text("small")).build()
+        with pytest.raises(pf.RunFileError, match="open in another program"):
+            pf.solve(setup, n_steps=5, output=str(path), overwrite=True)
+    finally:
+        holder.kill()
+        holder.wait()
+
+
+PVBATCH = shutil.which("pvbatch")
+
+
+@pytest.mark.skipif(PVBATCH is None, reason="ParaView (pvbatch) is not installed")
+@pytest.mark.parametrize("reader", ["XDMFReader", "Xdmf3ReaderS"])
+def test_paraview_reads_the_sidecar_in_the_xy_plane_and_renders(tmp_path, reader):
+    out = tmp_path / "run.h5"
+    pf.run_scene(pf.load_scene("small"), str(out))
+    script = tmp_path / "render.py"
+    png = tmp_path / f"{reader}.png"
+    names = "FileNames" if reader == "XDMFReader" else "FileName"
+    sidecar = str(tmp_path / "run.xdmf")
+    script.write_text(
+        f"""
+from paraview.simple import *
+r = {reader}({names}=[{sidecar!r}])
+r.UpdatePipelineInformation()
+times = r.TimestepValues
+r.UpdatePipeline(times[-1])
+info = r.GetDataInformation()
+print("BOUNDS", *info.GetBounds())
+print("RANGE", *r.PointData["damage"].GetRange())
+view = CreateRenderView(ViewSize=[400, 240])
+view.ViewTime = times[-1]
+display = Show(r, view)
+ColorBy(display, ("POINTS", "damage"))
+ResetCamera(view)
+SaveScreenshot({str(png)!r}, view)
+"""
+    )
+    command = [PVBATCH, str(script)]
+    if shutil.which("xvfb-run") and not os.environ.get("DISPLAY"):
+        command = ["xvfb-run", "-a", *command]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    text = done.stdout + done.stderr
+    assert done.returncode == 0, text
+    assert "HDF5-DIAG" not in text and "Error" not in text, text
+    bounds = [
+        float(v) for v in next(x for x in text.splitlines() if x.startswith("BOUNDS")).split()[1:]
+    ]
+    assert bounds[4] == bounds[5] == 0.0  # flat in z: the plate lies in the x-y plane
+    assert bounds[0] < 0.01 and bounds[1] > 0.19 and bounds[3] > 0.09
+    low, high = (
+        float(v) for v in next(x for x in text.splitlines() if x.startswith("RANGE")).split()[1:]
+    )
+    run = pf.read_run(str(out))
+    assert low == 0.0 and high == pytest.approx(float(run.fields["damage"][-1].max()), rel=1e-6)
+    from matplotlib.image import imread
+
+    image = imread(png)
+    assert image.shape[:2] == (240, 400) and np.ptp(image[..., :3]) > 0.2  # not blank
