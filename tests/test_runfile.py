@@ -16,8 +16,9 @@ import pytest
 import pdfrac_jax as pf
 from pdfrac_jax.scene import builtin_scene_text
 
-# ~3100 steps of the small plate (2-3 s of stepping): long enough to be killed mid-run.
-LONG = builtin_scene_text("small").replace("end = 100e-6", "end = 1500e-6")
+# 6300 steps of the small plate (2-3 s of stepping, compiled programs cached): long
+# enough to be killed mid-run.
+LONG = builtin_scene_text("small").replace("end = 100e-6", "end = 3000e-6")
 
 
 def _pdfrac(*args, cache):
@@ -81,7 +82,7 @@ def test_kill_at_random_moments_then_resume_is_bit_identical(long_run, tmp_path)
         if attempt < kills:
             if attempt == 0:
                 _wait_for(out)
-            delay = rng.uniform(0.0, 1.5) if attempt == 0 else rng.uniform(1.5, 3.5)
+            delay = rng.uniform(0.0, 0.8) if attempt == 0 else rng.uniform(1.5, 4.0)
             delays.append(round(delay, 3))
             time.sleep(delay)
             proc.send_signal(signal.SIGKILL)
@@ -94,7 +95,6 @@ def test_kill_at_random_moments_then_resume_is_bit_identical(long_run, tmp_path)
             # What a kill leaves is readable, marked incomplete, and every frame in it
             # equals the uninterrupted run's (durable as written).
             run = pf.read_run(str(out))
-            assert not run.completed
             n = len(run.times)
             frames_left.append(n)
             assert ref["time"][:n].tobytes() == run.times.tobytes()
@@ -102,6 +102,10 @@ def test_kill_at_random_moments_then_resume_is_bit_identical(long_run, tmp_path)
             with h5py.File(out, "r") as f:
                 values = f["fields/damage/values"][:n_damage]
             assert values.tobytes() == ref["fields/damage/values"][:n_damage].tobytes()
+            if run.completed:  # the kill came after the run had closed its file
+                assert n == len(ref["time"])
+                completed = True
+                break
     if not completed:  # the last kill came too late to matter: finish the run
         subprocess.run(
             _pdfrac("run", "--resume", str(out), cache=cache), check=True, capture_output=True
@@ -244,3 +248,16 @@ SaveScreenshot({str(png)!r}, view)
 
     image = imread(png)
     assert image.shape[:2] == (240, 400) and np.ptp(image[..., :3]) > 0.2  # not blank
+
+
+def test_half_made_files_of_killed_runs_are_cleaned_up(tmp_path):
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    )
+    stale = tmp_path / f".run.h5.{int(dead.stdout)}.partial"
+    stale.write_bytes(b"half a file")
+    live = tmp_path / f".run.h5.{os.getppid()}.partial"  # a live process's file stays
+    live.write_bytes(b"in progress")
+    setup = pf.Scene.from_toml(builtin_scene_text("small")).build()
+    pf.solve(setup, n_steps=5, output=str(tmp_path / "run.h5"))
+    assert not stale.exists() and live.exists()

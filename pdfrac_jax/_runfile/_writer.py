@@ -57,6 +57,7 @@ class H5Writer:
             raise NotImplementedError("HDF5 output is written for 2D scenes only.")
         check_output(path, overwrite=overwrite)
         folder, name = os.path.split(os.path.abspath(path))
+        _remove_stale_partials(folder, name)
         partial = os.path.join(folder, f".{name}.{os.getpid()}.partial")
         f = open_run_file(partial, "w")
         try:
@@ -213,3 +214,26 @@ class H5Writer:
             else:
                 reason = f"failed: {type(exc).__name__}: {exc}"
             self.close(completed=False, status=reason.splitlines()[0][:500])
+
+
+def _remove_stale_partials(folder: str, name: str) -> None:
+    """Remove the half-made files of runs killed while creating `name` (their process
+    is gone); a live process's file is left alone."""
+    prefix = f".{name}."
+    for entry in os.listdir(folder):
+        if not (entry.startswith(prefix) and entry.endswith(".partial")):
+            continue
+        pid = entry[len(prefix) : -len(".partial")]
+        if pid.isdigit() and not _alive(int(pid)):
+            with contextlib.suppress(OSError):
+                os.remove(os.path.join(folder, entry))
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
