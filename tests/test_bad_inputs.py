@@ -2,6 +2,7 @@
 random scene documents gets a Scene or a SceneError and nothing else."""
 
 import math
+import os
 import re
 import time
 import warnings
@@ -106,3 +107,15 @@ def test_times_that_steps_cannot_hit_are_reported():
         math.isclose(s * setup.dt / 7e-6, round(s * setup.dt / 7e-6))
         for s in setup.saveat.steps[:-1]
     )
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write into a read-only folder")
+def test_output_in_a_read_only_folder_gets_one_line(places, tmp_path):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    try:
+        rc, err = run_cli(["run", "{scene}", "-o", str(locked / "run.h5")], places)
+    finally:
+        locked.chmod(0o755)
+    assert rc == 2 and "is not writable" in err.splitlines()[-1]
