@@ -133,8 +133,11 @@ def _cmd_calibrate(args) -> int:
 
 
 def _cmd_bench(args) -> int:
-    from .bench import bench, bench_chunks, bench_memory, bench_paper_run
+    from .bench import bench, bench_chunks, bench_gradient, bench_memory, bench_paper_run
 
+    if args.gradient:
+        bench_gradient(repeats=args.repeats)
+        return 0
     if args.memory:
         bench_memory()
         return 0
@@ -234,6 +237,11 @@ def main(argv=None) -> int:
         "--chunk-sweep",
         action="store_true",
         help="instead: ms/step vs scan chunk length, with and without donation",
+    )
+    p.add_argument(
+        "--gradient",
+        action="store_true",
+        help="instead: time and memory of reverse mode through observe against the forward run",
     )
     p.add_argument(
         "--memory",
