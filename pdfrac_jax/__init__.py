@@ -50,6 +50,12 @@ from ._loads import Pulse as Pulse
 from ._loads import Ramp as Ramp
 from ._loads import UserTimeFunction as UserTimeFunction
 from ._model import Model as Model
+from ._observe import AbstractObservable as AbstractObservable
+from ._observe import CrackExtent as CrackExtent
+from ._observe import DamageIntegral as DamageIntegral
+from ._observe import Energy as Energy
+from ._observe import Probe as Probe
+from ._observe import observe as observe
 from ._potential import AbstractPotential as AbstractPotential
 from ._potential import ConvexConcavePotential as ConvexConcavePotential
 from ._potential import ExponentialPotential as ExponentialPotential

@@ -118,7 +118,18 @@ def _cmd_info(args) -> int:
 def _cmd_calibrate(args) -> int:
     # Calibration is cheap and wants float64 to resolve 1e-4 relative targets.
     jax.config.update("jax_enable_x64", True)
-    from .calibrate import CalibrationTarget, run_calibration
+    import tomllib
+
+    from .calibrate import CalibrationTarget, run_calibration, run_inverse_job
+
+    try:
+        with open(args.target, "rb") as f:
+            inverse = "inverse" in tomllib.load(f)
+    except (OSError, tomllib.TOMLDecodeError):
+        inverse = False  # CalibrationTarget.from_toml says what is wrong
+    if inverse:
+        print(run_inverse_job(args.target))
+        return 0
 
     target = CalibrationTarget.from_toml(args.target)
     result, fragment, report = run_calibration(target)
@@ -133,8 +144,11 @@ def _cmd_calibrate(args) -> int:
 
 
 def _cmd_bench(args) -> int:
-    from .bench import bench, bench_chunks, bench_memory, bench_paper_run
+    from .bench import bench, bench_chunks, bench_gradient, bench_memory, bench_paper_run
 
+    if args.gradient:
+        bench_gradient(repeats=args.repeats)
+        return 0
     if args.memory:
         bench_memory()
         return 0
@@ -234,6 +248,11 @@ def main(argv=None) -> int:
         "--chunk-sweep",
         action="store_true",
         help="instead: ms/step vs scan chunk length, with and without donation",
+    )
+    p.add_argument(
+        "--gradient",
+        action="store_true",
+        help="instead: time and memory of reverse mode through observe against the forward run",
     )
     p.add_argument(
         "--memory",

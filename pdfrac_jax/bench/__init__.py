@@ -8,6 +8,7 @@ energies, to host), the process's peak RSS, and the same step in plain NumPy (ke
 as the baseline) with the ratio and the largest force difference between the two.
 """
 
+from ._gradient import bench_gradient as bench_gradient
 from ._memory import bench_memory as bench_memory
 from ._paper_run import bench_paper_run as bench_paper_run
 from ._step import GRIDS as GRIDS

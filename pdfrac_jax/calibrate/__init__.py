@@ -7,7 +7,10 @@
   horizons; long-wave speeds `long_wave_speeds`, `lattice_elasticity_tensor`, `wave_speeds`;
 - measured in a simulation: `measured_wave_speed`;
 - the fit to the lattice (optax): `calibrate_lattice`, and jobs `CalibrationTarget`,
-  `run_calibration` (what `pdfrac calibrate TARGET.toml` runs).
+  `run_calibration` (what `pdfrac calibrate TARGET.toml` runs);
+- inverse calibration through the dynamics: `write_record`, `read_record`,
+  `with_factors`, `run_inverse`, and job files with an [inverse] table (`run_inverse_job`,
+  also `pdfrac calibrate JOB.toml`).
 """
 
 from .._closed_form import BOND_BASED_POISSON as BOND_BASED_POISSON
@@ -25,6 +28,12 @@ from ._fit import CalibrationTarget as CalibrationTarget
 from ._fit import FitSpec as FitSpec
 from ._fit import calibrate_lattice as calibrate_lattice
 from ._fit import run_calibration as run_calibration
+from ._inverse import InverseJob as InverseJob
+from ._inverse import read_record as read_record
+from ._inverse import run_inverse as run_inverse
+from ._inverse import run_inverse_job as run_inverse_job
+from ._inverse import with_factors as with_factors
+from ._inverse import write_record as write_record
 from ._lattice_properties import bond_break_energy as bond_break_energy
 from ._lattice_properties import continuum_strength as continuum_strength
 from ._lattice_properties import effective_properties as effective_properties

@@ -1,0 +1,79 @@
+"""`pdfrac bench --gradient`: time and memory of reverse mode through `observe` against
+the forward run, for several run lengths and checkpointing choices."""
+
+import time
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+# (built-in scene, steps): the small plate at three lengths and the paper's run.
+CASES = (("small", 100), ("small", 1000), ("small", 5000), ("paper_branching", 1800))
+# name -> observe keywords
+VARIANTS = {
+    "two levels + steps": dict(block=None, checkpoint_steps=True),
+    "intervals + steps": dict(block=10**9, checkpoint_steps=True),
+    "two levels": dict(block=None, checkpoint_steps=False),
+    "binomial 8 + steps": dict(checkpoints=8, checkpoint_steps=True),
+}
+
+
+def _loss_of_scale(setup, n_steps, every, options):
+    import pdfrac_jax as pf
+
+    observables = {"K": pf.Energy("kinetic"), "D": pf.DamageIntegral()}
+
+    def loss(scale):
+        sim = setup.simulation
+        sim = eqx.tree_at(
+            lambda s: [load.field for load in s.loads],
+            sim,
+            [load.field * scale for load in sim.loads],
+        )
+        run = eqx.tree_at(lambda s: s.simulation, setup, sim)
+        out = pf.observe(run, observables, every=every, n_steps=n_steps, **options)
+        return jnp.sum(out["K"]) + jnp.sum(out["D"])
+
+    return loss
+
+
+def _timed(fn, x, repeats):
+    jax.block_until_ready(fn(x))  # compile
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(x))
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def bench_gradient(cases=CASES, variants=VARIANTS, repeats: int = 2, out=print) -> list[dict]:
+    """Forward and value-and-gradient (d loss / d load scale) of each case, float32."""
+    import pdfrac_jax as pf
+
+    rows = []
+    out("reverse mode through observe (loss: sum of K and the damage integral at every")
+    out("10th step; gradient with respect to the load amplitude), float32, medians:")
+    for name, n_steps in cases:
+        setup = pf.load_scene(name).build()  # observe runs n_steps, whatever the scene's end
+        state_bytes = sum(x.nbytes for x in jax.tree_util.tree_leaves(setup.state))
+        scale = jnp.asarray(1.0, setup.state.u.dtype)
+        forward = jax.jit(_loss_of_scale(setup, n_steps, 10, {}))
+        t_forward = _timed(forward, scale, repeats)
+        mib = state_bytes / 2**20
+        out(f"  {name} {n_steps} steps: forward {t_forward:.2f} s (state {mib:.1f} MiB)")
+        for variant, options in variants.items():
+            grad = jax.jit(jax.value_and_grad(_loss_of_scale(setup, n_steps, 10, options)))
+            memory = grad.lower(scale).compile().memory_analysis()
+            temp = getattr(memory, "temp_size_in_bytes", float("nan"))
+            t_grad = _timed(grad, scale, repeats)
+            row = dict(case=name, steps=n_steps, variant=variant, forward_s=t_forward)
+            row.update(grad_s=t_grad, temp_bytes=temp, state_bytes=state_bytes)
+            rows.append(row)
+            out(
+                f"    {variant:20s} value+grad {t_grad:6.2f} s ({t_grad / t_forward:4.1f}x the "
+                f"forward), working memory {temp / 2**20:7.1f} MiB ({temp / state_bytes:5.1f}x "
+                "the state)"
+            )
+    return rows
