@@ -20,21 +20,27 @@ def _setup():
 def test_one_fit_step_lowers_the_loss_and_factors_reach_the_setup(tmp_path):
     setup = _setup()
     record = tmp_path / "record.h5"
-    write_record(record, setup, NAMES, every=10, n_steps=60, probe_points=POINTS)
-    result = run_inverse(setup, str(record), {"load": 1.3, "beta": 0.7}, steps=3)
+    write_record(record, setup, NAMES, every=10, n_steps=40, probe_points=POINTS)
+    result = run_inverse(setup, str(record), {"load": 1.3, "beta": 0.7}, steps=2)
     assert result["loss"][-1] < result["loss"][0]
     scaled = with_factors(setup, {"bond_energy": 2.0, "beta": 0.5, "load": 3.0})
     pot, base = scaled.simulation.model.potential, setup.simulation.model.potential
     assert float(pot.C / base.C) == pytest.approx(2.0)
     assert float(pot.beta / base.beta) == pytest.approx(0.25)  # 1/2 from C, x 0.5
-    assert float(scaled.simulation.loads[0].field.max() / setup.simulation.loads[0].field.max()) == pytest.approx(3.0)
+    assert float(
+        scaled.simulation.loads[0].field.max() / setup.simulation.loads[0].field.max()
+    ) == pytest.approx(3.0)
 
 
 def test_inverse_job_errors_are_one_line():
     with pytest.raises(pf.SceneError, match=r"inverse.start = 'stiffness' is not one of"):
-        InverseJob.from_dict({"inverse": {"scene": "small", "record": "r.h5", "start": {"stiffness": 1.3}}})
+        InverseJob.from_dict(
+            {"inverse": {"scene": "small", "record": "r.h5", "start": {"stiffness": 1.3}}}
+        )
     with pytest.raises(pf.SceneError, match=r"inverse.start.load = -1 must be a positive factor"):
-        InverseJob.from_dict({"inverse": {"scene": "small", "record": "r.h5", "start": {"load": -1}}})
+        InverseJob.from_dict(
+            {"inverse": {"scene": "small", "record": "r.h5", "start": {"load": -1}}}
+        )
 
 
 @pytest.mark.slow

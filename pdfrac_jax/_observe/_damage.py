@@ -30,4 +30,5 @@ class CrackExtent(AbstractObservable):
         d = node_damage(sim.model, sim.lattice, state.intact, state.history)
         cracked = jax.nn.sigmoid((d - self.threshold) / self.width)
         h = sim.lattice.spacing
-        return jnp.sum(cracked * sim.lattice.material) * sim.lattice.node_volume() / (self.band * h)
+        cracked = jnp.where(sim.lattice.material, cracked, 0.0)
+        return jnp.sum(cracked) * sim.lattice.node_volume() / (self.band * h)

@@ -139,9 +139,12 @@ def run_inverse(setup, record: str, parameters: dict, *, steps=60, learning_rate
         if out is not None and (i % 5 == 0 or i == steps - 1):
             shown = ", ".join(f"{k} {float(jnp.exp(v)):.5f}" for k, v in theta.items())
             out(f"  iteration {i:3d}: loss {float(value):.3e}; factors {shown}")
-        updates, opt_state = optimizer.update(
-            grad, opt_state, theta, value=value, grad=grad, value_fn=loss_jit
-        )
+        # optax's L-BFGS mixes int32 and int64 counters in 64-bit mode, which strict
+        # dtype promotion (the tests' setting) refuses.
+        with jax.numpy_dtype_promotion("standard"):
+            updates, opt_state = optimizer.update(
+                grad, opt_state, theta, value=value, grad=grad, value_fn=loss_jit
+            )
         theta = optax.apply_updates(theta, updates)
     return dict(
         factors={k: float(jnp.exp(v)) for k, v in theta.items()},
