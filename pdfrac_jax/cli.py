@@ -118,7 +118,18 @@ def _cmd_info(args) -> int:
 def _cmd_calibrate(args) -> int:
     # Calibration is cheap and wants float64 to resolve 1e-4 relative targets.
     jax.config.update("jax_enable_x64", True)
-    from .calibrate import CalibrationTarget, run_calibration
+    import tomllib
+
+    from .calibrate import CalibrationTarget, run_calibration, run_inverse_job
+
+    try:
+        with open(args.target, "rb") as f:
+            inverse = "inverse" in tomllib.load(f)
+    except (OSError, tomllib.TOMLDecodeError):
+        inverse = False  # CalibrationTarget.from_toml says what is wrong
+    if inverse:
+        print(run_inverse_job(args.target))
+        return 0
 
     target = CalibrationTarget.from_toml(args.target)
     result, fragment, report = run_calibration(target)
