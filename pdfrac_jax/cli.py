@@ -235,7 +235,11 @@ def main(argv=None) -> int:
     p.add_argument("scene", nargs="?", help="built-in scene name or TOML file")
     p.add_argument("--no-timing", action="store_true", help="skip the 20-step timing")
     p.set_defaults(func=_cmd_info)
-    p = sub.add_parser("calibrate", help="fit C, beta and J to a material on a lattice")
+    p = sub.add_parser(
+        "calibrate",
+        help="fit C, beta and J to a material on a lattice; or, for a job with an [inverse] "
+        "table, C, beta and the load amplitude to an observed record",
+    )
     p.add_argument("target", help="calibration target TOML (see calibration/)")
     p.add_argument("-o", "--output", help="scene fragment to write (default TARGET_fit.toml)")
     p.set_defaults(func=_cmd_calibrate)

@@ -1,6 +1,7 @@
 """Random scene documents (keys, types and values around a valid scene) give a Scene or
 a SceneError with one line, never another exception."""
 
+import os
 import tomllib
 import warnings
 
@@ -115,6 +116,11 @@ def test_plausible_numbers_build_a_setup_or_give_a_scene_error(changes):
     data = scene_dict({})
     for key, factor in changes:
         set_key(data, key, _get(data, key) * factor)
+    # A cap on what a build may use: a 200 m plate at h = 2 mm (5e6 nodes) is a valid
+    # scene the size check lets through on a 24 GiB machine, and building it took the
+    # suite's memory; with the cap it is refused like any scene too large.
+    saved = os.environ.get("PDFRAC_MEMORY_BYTES")
+    os.environ["PDFRAC_MEMORY_BYTES"] = str(2**30)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # warnings (inexact times, wide stencils) are fine
@@ -122,4 +128,8 @@ def test_plausible_numbers_build_a_setup_or_give_a_scene_error(changes):
     except pf.SceneError as exc:
         assert "\n" not in str(exc).strip()
         return
+    finally:
+        os.environ.pop("PDFRAC_MEMORY_BYTES")
+        if saved is not None:
+            os.environ["PDFRAC_MEMORY_BYTES"] = saved
     assert isinstance(setup, pf.Setup) and setup.n_steps >= 1

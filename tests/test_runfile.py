@@ -230,8 +230,11 @@ SaveScreenshot({str(png)!r}, view)
     command = [PVBATCH, str(script)]
     if shutil.which("xvfb-run") and not os.environ.get("DISPLAY"):
         command = ["xvfb-run", "-a", *command]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
-    text = done.stdout + done.stderr
+    for _ in range(3):  # xvfb-run's server is sometimes not up yet under load: retry that
+        done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+        text = done.stdout + done.stderr
+        if "bad X server connection" not in text:
+            break
     assert done.returncode == 0, text
     assert "HDF5-DIAG" not in text and "Error" not in text, text
     bounds = [
