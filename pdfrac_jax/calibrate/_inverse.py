@@ -11,6 +11,7 @@ scales C at a fixed stiffness g''(0) = 2 C beta (so it scales Gc and r_c^2), "be
 scales beta at a fixed C, "load" scales every load field.
 """
 
+import functools
 import time
 from typing import Any
 
@@ -105,6 +106,34 @@ def read_record(path):
         ) from None
 
 
+def _loss_value(log_factors, setup, observables, target, scale, every, n_steps):
+    factors = {k: jnp.exp(v) for k, v in log_factors.items()}
+    pred = observe(with_factors(setup, factors), observables, every=every, n_steps=n_steps)
+    return sum(jnp.mean((pred[k] - target[k]) ** 2) / scale[k] for k in target)
+
+
+@functools.lru_cache
+def _optimizer(learning_rate):
+    return optax.adam(learning_rate) if learning_rate else optax.lbfgs()
+
+
+@eqx.filter_jit
+def _fit_step(theta, opt_state, optimizer, setup, observables, target, scale, every, n_steps):
+    """One optimizer step, compiled once for every fit of the same Setup structure: the
+    L-BFGS line search traces the loss inside its loop, so an uncompiled update compiled
+    the whole run anew at every iteration (20 s each, and the JIT ran out of code memory
+    after ~45 iterations)."""
+
+    def loss(th):
+        return _loss_value(th, setup, observables, target, scale, every, n_steps)
+
+    value, grad = jax.value_and_grad(loss)(theta)
+    updates, opt_state = optimizer.update(
+        grad, opt_state, theta, value=value, grad=grad, value_fn=loss
+    )
+    return optax.apply_updates(theta, updates), opt_state, value
+
+
 def run_inverse(setup, record: str, parameters: dict, *, steps=60, learning_rate=None, out=None):
     """Fit `parameters` ({name: start factor}) of `setup` to `record` on the log-factors
     by optax's L-BFGS with a zoom line search (or Adam with `learning_rate`); the loss is
@@ -122,30 +151,21 @@ def run_inverse(setup, record: str, parameters: dict, *, steps=60, learning_rate
     target = {k: jnp.asarray(v, dtype) for k, v in observed.items()}
     scale = {k: jnp.mean(v**2) for k, v in target.items()}
 
-    def loss(log_factors):
-        factors = {k: jnp.exp(v) for k, v in log_factors.items()}
-        pred = observe(with_factors(setup, factors), observables, every=every, n_steps=n_steps)
-        return sum(jnp.mean((pred[k] - target[k]) ** 2) / scale[k] for k in target)
-
-    loss_jit = jax.jit(loss)
-    value_and_grad = jax.jit(jax.value_and_grad(loss))
     theta = {k: jnp.log(jnp.asarray(v, dtype)) for k, v in parameters.items()}
-    optimizer = optax.adam(learning_rate) if learning_rate else optax.lbfgs()
+    optimizer = _optimizer(learning_rate)
     opt_state = optimizer.init(theta)
     history, start = [], time.perf_counter()
     for i in range(steps):
-        value, grad = value_and_grad(theta)
-        history.append(float(value))
-        if out is not None and (i % 5 == 0 or i == steps - 1):
-            shown = ", ".join(f"{k} {float(jnp.exp(v)):.5f}" for k, v in theta.items())
-            out(f"  iteration {i:3d}: loss {float(value):.3e}; factors {shown}")
+        shown = ", ".join(f"{k} {float(jnp.exp(v)):.5f}" for k, v in theta.items())
         # optax's L-BFGS mixes int32 and int64 counters in 64-bit mode, which strict
         # dtype promotion (the tests' setting) refuses.
         with jax.numpy_dtype_promotion("standard"):
-            updates, opt_state = optimizer.update(
-                grad, opt_state, theta, value=value, grad=grad, value_fn=loss_jit
+            theta, opt_state, value = _fit_step(
+                theta, opt_state, optimizer, setup, observables, target, scale, every, n_steps
             )
-        theta = optax.apply_updates(theta, updates)
+        history.append(float(value))
+        if out is not None and (i % 5 == 0 or i == steps - 1):
+            out(f"  iteration {i:3d}: loss {float(value):.3e}; factors {shown}")
     return dict(
         factors={k: float(jnp.exp(v)) for k, v in theta.items()},
         loss=history,
