@@ -249,6 +249,14 @@ def _bonds_at_rest(material, offsets, halo, origin, h, precracks) -> np.ndarray:
     return intact0
 
 
+def grid_shape(body: AbstractShape, spacing: float) -> tuple[int, ...]:
+    """Nodes per axis of the grid covering the body's bounding box at spacing h (m)."""
+    lower, upper = body.bounds()
+    return tuple(
+        max(1, int(round((hi - lo) / spacing))) for lo, hi in zip(lower, upper, strict=True)
+    )
+
+
 def build_lattice(
     body: AbstractShape,
     spacing: float,
@@ -271,8 +279,8 @@ def build_lattice(
     h = float(spacing)
     if not h > 0:
         raise SceneError(f"grid.spacing = {spacing!r} must be positive (m).")
-    lower, upper = body.bounds()
-    shape = tuple(max(1, int(round((hi - lo) / h))) for lo, hi in zip(lower, upper, strict=True))
+    lower, _ = body.bounds()
+    shape = grid_shape(body, h)
     origin = tuple(float(x) for x in lower)
     material = body.contains(_grid_points(origin, shape, h))
     for crack in precracks:

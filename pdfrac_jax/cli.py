@@ -36,7 +36,7 @@ def _enable_compile_cache(path: str) -> None:
 
 def _cmd_run(args) -> int:
     from ._jobs import run_scene
-    from ._runfile import check_output, read_run
+    from ._runfile import check_output, read_scene_toml
     from .scene import Scene
 
     _enable_compile_cache(args.compile_cache)
@@ -48,7 +48,7 @@ def _cmd_run(args) -> int:
             )
         output = args.resume
         check_output(output, resume=True)
-        scene = _enable_precision(Scene.from_toml(read_run(output).scene_toml))
+        scene = _enable_precision(Scene.from_toml(read_scene_toml(output)))
     else:
         output = args.output or "pdfrac_out.h5"
         check_output(output, overwrite=args.overwrite)  # before any build or compile

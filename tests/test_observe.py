@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import pdfrac_jax as pf
+from pdfrac_jax.calibrate import with_factors
 
 
 def _setup(degradation: dict, precision="float64"):
@@ -18,11 +19,7 @@ def _setup(degradation: dict, precision="float64"):
 
 
 def _with_load_scale(setup, scale):
-    sim = setup.simulation
-    sim = eqx.tree_at(
-        lambda s: [load.field for load in s.loads], sim, [load.field * scale for load in sim.loads]
-    )
-    return eqx.tree_at(lambda s: s.simulation, setup, sim)
+    return with_factors(setup, {"load": scale})
 
 
 def _central(f, x, rel=1e-4):

@@ -26,8 +26,11 @@ energy_check = dispatch_jit(light=True)(lambda sim, state: balance(energies(sim,
 
 def check_start_finite(state: State) -> None:
     """A NaN or inf already in the start state is the input's fault, not the time step's."""
+    # NumPy on the host: an eager jnp check compiles a small program per field.
     bad = [
-        name for name in ("u", "v", "a") if not bool(jax.numpy.isfinite(getattr(state, name)).all())
+        name
+        for name in ("u", "v", "a")
+        if not np.isfinite(np.asarray(jax.device_get(getattr(state, name)))).all()
     ]
     if bad:
         raise SimulationError(

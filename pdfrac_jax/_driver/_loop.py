@@ -111,6 +111,9 @@ def run_chunks(
     last_restart = [_time.monotonic(), done]
 
     def keep(frame, t, at_step):
+        """A frame on the host: its energies checked, then kept, written, handed on."""
+        if "energies" in frame:
+            check_energies_finite(frame["energies"], at_step, dt)
         times.append(t)
         steps.append(at_step)
         if keep_frames:
@@ -145,15 +148,12 @@ def run_chunks(
         frame = None
         if job["frame"] is not None:
             frame = jax.device_get(job["frame"])
-            if "energies" in frame:
-                check_energies_finite(frame["energies"], target, dt)
             keep(frame, float(job["state"].time), target)
         totals = None
         if frame is not None and "energies" in frame:  # the frame's energies serve the check
             totals = balance(frame["energies"])
         elif job["check"] is not None:
             totals = jax.device_get(job["check"])
-        if totals is not None:
             check_energies_finite(
                 dict(zip(("residual", "energy scale"), totals, strict=True)), target, dt
             )
@@ -190,8 +190,6 @@ def run_chunks(
     check_start_finite(state)
     if save_steps and save_steps[0] == 0 and done == 0:
         first = jax.device_get(_frame_program(sim, state, saveat.fields_at(0), saveat.energies))
-        if "energies" in first:
-            check_energies_finite(first["energies"], 0, dt)
         keep(first, float(state.time), 0)
     # Each chunk is queued (JAX's asynchronous dispatch) before the previous one's
     # frame is fetched and written, so host work and compilation overlap the steps.

@@ -7,7 +7,7 @@ from collections.abc import Callable
 import jax
 
 from .._errors import RunFileError
-from .._runfile import H5Writer, check_output
+from .._runfile import H5Writer
 from .._state import State
 from .._version import __version__
 from ._frames import _frame
@@ -81,8 +81,7 @@ def solve(
     if resume and output is None:
         raise ValueError("solve(resume=True) needs the run file to continue: output=PATH.")
     done, writer = 0, None
-    if output is not None:
-        check_output(output, overwrite=overwrite, resume=resume)
+    if output is not None:  # H5Writer.create / reopen refuse a bad output first
         if resume:
             writer, saved = H5Writer.reopen(output, lattice=sim.lattice)
             start_step = int(state.step)

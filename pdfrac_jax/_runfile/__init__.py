@@ -26,4 +26,5 @@ point exist. `completed` (root attribute) is true only for a run that reached it
 from ._layout import check_output as check_output
 from ._reader import RunData as RunData
 from ._reader import read_run as read_run
+from ._reader import read_scene_toml as read_scene_toml
 from ._writer import H5Writer as H5Writer

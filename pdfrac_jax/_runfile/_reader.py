@@ -1,4 +1,4 @@
-"""Reading a run file back (also one still being written, or left by a killed run)."""
+"""Reading a run file back (also one left by a killed run)."""
 
 import dataclasses
 import os
@@ -41,22 +41,17 @@ def read_run(path: str) -> RunData:
     Raises:
         RunFileError: the file is missing or is not a run file.
     """
-    if not os.path.isfile(path) or not h5py.is_hdf5(path):
-        raise RunFileError(f"run file {path!r} is missing or not an HDF5 file.")
-    with open_run_file(path, "r") as f:
-        if "fields" not in f or "time" not in f:
-            raise RunFileError(f"{path!r} is an HDF5 file but not a pdfrac run file.")
+    with _open_run(path) as f:
         fields, field_times = {}, {}
         n_frames = f["time"].shape[0]
         for name, group in f["fields"].items():
             n = min(group["values"].shape[0], group["time"].shape[0])
             fields[name] = from_file_layout(name, group["values"][:n])
             field_times[name] = group["time"][:n]
-        scene = f["scene"][()]
         return RunData(
             x=f["grid/x"][:],
             y=f["grid/y"][:],
-            scene_toml=scene.decode() if isinstance(scene, bytes) else str(scene),
+            scene_toml=_scene_toml(f),
             times=f["time"][:n_frames],
             energies={k: v[:n_frames] for k, v in f["energies"].items()},
             field_times=field_times,
@@ -64,3 +59,24 @@ def read_run(path: str) -> RunData:
             completed=bool(f.attrs.get("completed", True)),
             status=str(f.attrs.get("status", "completed")),
         )
+
+
+def read_scene_toml(path: str) -> str:
+    """The scene TOML text of a run file, without reading its frames."""
+    with _open_run(path) as f:
+        return _scene_toml(f)
+
+
+def _open_run(path: str) -> h5py.File:
+    if not os.path.isfile(path) or not h5py.is_hdf5(path):
+        raise RunFileError(f"run file {path!r} is missing or not an HDF5 file.")
+    f = open_run_file(path, "r")
+    if "fields" not in f or "time" not in f:
+        f.close()
+        raise RunFileError(f"{path!r} is an HDF5 file but not a pdfrac run file.")
+    return f
+
+
+def _scene_toml(f: h5py.File) -> str:
+    scene = f["scene"][()]
+    return scene.decode() if isinstance(scene, bytes) else str(scene)

@@ -87,7 +87,6 @@ class H5Writer:
                 raise RunFileError(f"--resume {path!r}: the run is already complete.")
             f.attrs["status"] = "running (resumed)"
             f.flush()
-            f.flush()
             writer = cls(path, f, lattice)
             state, rows = writer.restart.read()
             writer._truncate(rows)

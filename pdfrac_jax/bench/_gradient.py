@@ -3,7 +3,6 @@ the forward run, for several run lengths and checkpointing choices."""
 
 import time
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -21,17 +20,12 @@ VARIANTS = {
 
 def _loss_of_scale(setup, n_steps, every, options):
     import pdfrac_jax as pf
+    from pdfrac_jax.calibrate import with_factors
 
     observables = {"K": pf.Energy("kinetic"), "D": pf.DamageIntegral()}
 
     def loss(scale):
-        sim = setup.simulation
-        sim = eqx.tree_at(
-            lambda s: [load.field for load in s.loads],
-            sim,
-            [load.field * scale for load in sim.loads],
-        )
-        run = eqx.tree_at(lambda s: s.simulation, setup, sim)
+        run = with_factors(setup, {"load": scale})
         out = pf.observe(run, observables, every=every, n_steps=n_steps, **options)
         return jnp.sum(out["K"]) + jnp.sum(out["D"])
 

@@ -17,39 +17,42 @@ CASES = (
     ("small", 0.002, 8.0, "float32"),
 )
 
-# Run in a fresh process: the scene at that grid (dt chosen by the scene, no pre-crack
-# change), 200 steps through `solve`; prints its peak RSS in bytes.
+# Run in a fresh process: the scene given as TOML text, 200 steps through `solve`;
+# prints its peak RSS in bytes.
 _CHILD = """
 import resource, sys, jax
-name, h, m, precision = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
-if precision == "float64":
-    jax.config.update("jax_enable_x64", True)
 import pdfrac_jax as pf
-data = pf.load_scene(name).to_dict()
-data["grid"] = {"spacing": h, "horizon": m * h}
-data["precision"] = precision
-data["time"] = {k: v for k, v in data["time"].items() if k != "dt"}
-setup = pf.Scene.from_dict(data).build()
+scene = pf.Scene.from_toml(sys.argv[1])
+if scene.precision == "float64":
+    jax.config.update("jax_enable_x64", True)
+setup = scene.build()
 pf.solve(setup, n_steps=min(setup.n_steps, 200))
 print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
 """
 
 
+def _variant(name, h, m, precision):
+    """The built-in scene at spacing h and horizon m h (dt chosen by the scene)."""
+    import pdfrac_jax as pf
+
+    data = pf.load_scene(name).to_dict()
+    data["grid"] = {"spacing": h, "horizon": m * h}
+    data["precision"] = precision
+    data["time"] = {k: v for k, v in data["time"].items() if k != "dt"}
+    return pf.Scene.from_dict(data)
+
+
 def bench_memory(out=print) -> list[dict]:
     """Peak RSS of 200-step runs against the size estimate, one fresh process each."""
-    import pdfrac_jax as pf
     from pdfrac_jax.scene import estimate_size
 
     rows = []
     out("peak memory of 200-step runs (fresh process each) against the estimate:")
     for name, h, m, precision in CASES:
-        data = pf.load_scene(name).to_dict()
-        data["grid"] = {"spacing": h, "horizon": m * h}
-        data["precision"] = precision
-        data["time"] = {k: v for k, v in data["time"].items() if k != "dt"}
-        est = estimate_size(pf.Scene.from_dict(data))
+        scene = _variant(name, h, m, precision)
+        est = estimate_size(scene)
         done = subprocess.run(
-            [sys.executable, "-c", _CHILD, name, str(h), str(m), precision],
+            [sys.executable, "-c", _CHILD, scene.to_toml()],
             check=True,
             capture_output=True,
             text=True,

@@ -14,6 +14,8 @@ from ._registry import POTENTIALS as POTENTIALS
 from ._registry import SHAPES as SHAPES
 from ._registry import TIME_FUNCTIONS as TIME_FUNCTIONS
 from ._scene import Scene as Scene
+from ._schedule import OutputSpec as OutputSpec
+from ._schedule import ScheduleSpec as ScheduleSpec
 from ._schema import Spec as Spec
 from ._size import estimate_size as estimate_size
 from ._specs import BodySpec as BodySpec
@@ -22,8 +24,6 @@ from ._specs import InitialSpec as InitialSpec
 from ._specs import LoadSpec as LoadSpec
 from ._specs import MaterialSpec as MaterialSpec
 from ._specs import ModelSpec as ModelSpec
-from ._specs import OutputSpec as OutputSpec
 from ._specs import PrecrackSpec as PrecrackSpec
-from ._specs import ScheduleSpec as ScheduleSpec
 from ._specs import ShapeSpec as ShapeSpec
 from ._specs import TimeSpec as TimeSpec

@@ -18,6 +18,7 @@ from .._loads import BodyForce
 from .._model import Model
 from .._stability import stable_time_step
 from .._stepper import Simulation, initial_state
+from ._schedule import OutputSpec
 from ._schema import Spec, check_choice
 from ._size import check_size
 from ._specs import (
@@ -27,7 +28,6 @@ from ._specs import (
     LoadSpec,
     MaterialSpec,
     ModelSpec,
-    OutputSpec,
     PrecrackSpec,
     TimeSpec,
     require,
@@ -185,16 +185,7 @@ class Scene(Spec):
         if abs(n_steps * dt - self.time.end) > 1e-6 * self.time.end:
             missed.append(f"time.end = {self.time.end:.6g} s -> {n_steps * dt:.6g} s")
         for schedule in (self.output, *self.output.extra):
-            if schedule.every is not None:
-                used = max(1, round(schedule.every / dt)) * dt
-                if abs(used - schedule.every) > 1e-6 * schedule.every:
-                    missed.append(
-                        f"{schedule.section}.every = {schedule.every:.6g} s -> {used:.6g} s"
-                    )
-            for t in schedule.times or ():
-                used = round(t / dt) * dt
-                if abs(used - t) > 1e-6 * max(t, dt):
-                    missed.append(f"{schedule.section}.times: {t:.6g} s -> {used:.6g} s")
+            missed += schedule.missed(dt)
         if missed:
             warnings.warn(
                 f"with dt = {dt:.6g} s the steps miss requested times ({'; '.join(missed[:4])}"

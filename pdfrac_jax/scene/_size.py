@@ -8,7 +8,7 @@ import warnings
 import numpy as np
 
 from .._errors import SceneError
-from .._lattice import half_offsets
+from .._lattice import grid_shape, half_offsets
 
 # Peak memory of a run, fitted to the measured peak RSS of 200-step runs (README, "What
 # a run needs": 5e3 to 9.4e5 nodes, m = 3 to 8, float32 and float64; within 15%): per
@@ -57,10 +57,10 @@ def offset_count(ratio: float, dim: int) -> int:
 
 def estimate(scene, itemsize: int) -> dict:
     """Nodes, half offsets, peak bytes and compile seconds of a scene's run."""
-    lower, upper = scene.body.build().bounds()
     h = scene.grid.spacing
-    nodes = math.prod(max(1, round((hi - lo) / h)) for lo, hi in zip(lower, upper, strict=True))
-    n_off = offset_count(scene.grid.horizon / h, len(lower))
+    shape = grid_shape(scene.body.build(), h)
+    nodes = math.prod(shape)
+    n_off = offset_count(scene.grid.horizon / h, len(shape))
     per_node = n_off * (BYTES_PER_BOND[0] + BYTES_PER_BOND[1] * itemsize)
     per_node += BYTES_PER_NODE[0] + BYTES_PER_NODE[1] * itemsize
     return dict(

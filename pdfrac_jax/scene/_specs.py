@@ -9,7 +9,6 @@ import numpy as np
 
 from .._closed_form import check_poisson, shear_from_youngs
 from .._errors import SceneError
-from .._fields import FIELDS
 from .._geometry import AbstractShape, Segment, ShapeDifference, ShapeUnion
 from ._registry import DEGRADATIONS, INFLUENCES, POTENTIALS, SHAPES, TIME_FUNCTIONS, entry
 from ._schema import Spec, check_choice
@@ -269,67 +268,3 @@ class TimeSpec(Spec):
             self.check_every >= 1,
             f"time.check_every = {self.check_every!r} must be a positive number of steps.",
         )
-
-
-def _check_schedule(spec) -> None:
-    """Shared by [output] and [[output.extra]]: known fields, every or times, not both."""
-    where = spec.section
-    for f in spec.fields:
-        check_choice(f"{where}.fields[]", f, tuple(FIELDS))
-    require(
-        spec.every is None or spec.times is None,
-        f"{where}: give either every or times, not both.",
-    )
-    if spec.every is not None:
-        check_positive(f"{where}.every", spec.every, "s")
-    for t in spec.times or ():
-        require(np.isfinite(t) and t >= 0, f"{where}.times: {t!r} must be a time >= 0 (s).")
-
-
-def _schedule_steps(spec, dt: float, n_steps: int) -> np.ndarray:
-    """Step indices of a schedule (always including t = 0 and the end)."""
-    if spec.times is not None:
-        steps = np.round(np.asarray(spec.times) / dt).astype(int)
-    elif spec.every is not None:
-        stride = max(1, int(round(spec.every / dt)))
-        steps = np.arange(0, n_steps + 1, stride)
-    else:
-        steps = np.asarray([0, n_steps])
-    steps = np.clip(steps, 0, n_steps)
-    return np.unique(np.concatenate([[0], steps, [n_steps]]))
-
-
-class ScheduleSpec(Spec):
-    """A further save schedule: `fields` every `every` seconds (or at `times`)."""
-
-    section = "output.extra"
-    fields: tuple[str, ...]
-    every: float | None = None
-    times: tuple[float, ...] | None = None
-
-    def validate(self):
-        _check_schedule(self)
-
-    def steps(self, dt: float, n_steps: int) -> np.ndarray:
-        return _schedule_steps(self, dt, n_steps)
-
-
-class OutputSpec(Spec):
-    """What to save and when: every `every` seconds (or at `times`), the listed fields.
-
-    `extra` adds schedules, e.g. {every = 5e-6, fields = ["damage"]} for crack tracking.
-    Frames at t = 0 and at the end are always saved. Energies go with every frame.
-    """
-
-    section = "output"
-    every: float | None = None
-    times: tuple[float, ...] | None = None
-    fields: tuple[str, ...] = ("u", "damage")
-    energies: bool = True
-    extra: tuple[ScheduleSpec, ...] = ()
-
-    def validate(self):
-        _check_schedule(self)
-
-    def steps(self, dt: float, n_steps: int) -> np.ndarray:
-        return _schedule_steps(self, dt, n_steps)

@@ -1,0 +1,97 @@
+"""The save schedules of a scene: [output] and its [[output.extra]] tables, their steps
+for a time step dt, and the requested times that steps cannot hit."""
+
+import numpy as np
+
+from .._fields import FIELDS
+from ._schema import Spec, check_choice
+from ._specs import check_positive, require
+
+
+def _check_schedule(spec) -> None:
+    """Shared by [output] and [[output.extra]]: known fields, every or times, not both."""
+    where = spec.section
+    for f in spec.fields:
+        check_choice(f"{where}.fields[]", f, tuple(FIELDS))
+    require(
+        spec.every is None or spec.times is None,
+        f"{where}: give either every or times, not both.",
+    )
+    if spec.every is not None:
+        check_positive(f"{where}.every", spec.every, "s")
+    for t in spec.times or ():
+        require(np.isfinite(t) and t >= 0, f"{where}.times: {t!r} must be a time >= 0 (s).")
+
+
+def _stride(every: float, dt: float) -> int:
+    """Steps between saves for a save period `every` (s): the nearest whole number."""
+    return max(1, int(round(every / dt)))
+
+
+def _schedule_steps(spec, dt: float, n_steps: int) -> np.ndarray:
+    """Step indices of a schedule (always including t = 0 and the end)."""
+    if spec.times is not None:
+        steps = np.round(np.asarray(spec.times) / dt).astype(int)
+    elif spec.every is not None:
+        steps = np.arange(0, n_steps + 1, _stride(spec.every, dt))
+    else:
+        steps = np.asarray([0, n_steps])
+    steps = np.clip(steps, 0, n_steps)
+    return np.unique(np.concatenate([[0], steps, [n_steps]]))
+
+
+def _schedule_misses(spec, dt: float) -> list[str]:
+    """The requested save times (or period) that steps of dt cannot hit, with the ones
+    used instead (the same rounding as `_schedule_steps`)."""
+    missed = []
+    if spec.every is not None:
+        used = _stride(spec.every, dt) * dt
+        if abs(used - spec.every) > 1e-6 * spec.every:
+            missed.append(f"{spec.section}.every = {spec.every:.6g} s -> {used:.6g} s")
+    for t in spec.times or ():
+        used = round(t / dt) * dt
+        if abs(used - t) > 1e-6 * max(t, dt):
+            missed.append(f"{spec.section}.times: {t:.6g} s -> {used:.6g} s")
+    return missed
+
+
+class ScheduleSpec(Spec):
+    """A further save schedule: `fields` every `every` seconds (or at `times`)."""
+
+    section = "output.extra"
+    fields: tuple[str, ...]
+    every: float | None = None
+    times: tuple[float, ...] | None = None
+
+    def validate(self):
+        _check_schedule(self)
+
+    def steps(self, dt: float, n_steps: int) -> np.ndarray:
+        return _schedule_steps(self, dt, n_steps)
+
+    def missed(self, dt: float) -> list[str]:
+        return _schedule_misses(self, dt)
+
+
+class OutputSpec(Spec):
+    """What to save and when: every `every` seconds (or at `times`), the listed fields.
+
+    `extra` adds schedules, e.g. {every = 5e-6, fields = ["damage"]} for crack tracking.
+    Frames at t = 0 and at the end are always saved. Energies go with every frame.
+    """
+
+    section = "output"
+    every: float | None = None
+    times: tuple[float, ...] | None = None
+    fields: tuple[str, ...] = ("u", "damage")
+    energies: bool = True
+    extra: tuple[ScheduleSpec, ...] = ()
+
+    def validate(self):
+        _check_schedule(self)
+
+    def steps(self, dt: float, n_steps: int) -> np.ndarray:
+        return _schedule_steps(self, dt, n_steps)
+
+    def missed(self, dt: float) -> list[str]:
+        return _schedule_misses(self, dt)
