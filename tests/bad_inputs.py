@@ -69,6 +69,7 @@ SCENE_CASES = [
         r"precrack\[0\] .* lies wholly outside the material",
     ),
     ("dt above the limit", {"time.dt": 1e-6}, r"time.dt = 1e-06 s exceeds the stability limit"),
+    ("end shorter than one step", {"time.end": 1e-16}, r"time.end = 1e-16 s is shorter than one"),
     (
         "a 1e5 x 5e4 grid (spacing = 2e-6)",
         {"grid.spacing": 2e-6, "grid.horizon": 6e-6},

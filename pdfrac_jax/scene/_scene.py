@@ -255,6 +255,11 @@ class Scene(Spec):
             loads.append(BodyForce(jnp.asarray(field, dtype), spec.build_time_function()))
         sim = Simulation(model, lattice, tuple(loads), jnp.asarray(dt, dtype))
         n_steps = int(np.ceil(self.time.end / dt - 1e-9))
+        require(
+            n_steps >= 1,
+            f"time.end = {self.time.end:.6g} s is shorter than one time step (dt = {dt:.4g} s): "
+            "the run would take no step; give time.end >= dt.",
+        )
         self._warn_inexact_times(dt, n_steps)
         u0, v0 = self._initial_fields(points)
         return Setup(
