@@ -58,7 +58,7 @@ _values = st.recursive(
 )
 
 
-@hypothesis.settings(max_examples=300, deadline=None)
+@hypothesis.settings(max_examples=300, deadline=None, derandomize=True, database=None)
 @hypothesis.given(st.lists(st.tuples(st.sampled_from(_KEYS), _values), min_size=1, max_size=4))
 def test_fuzzed_scene_documents_give_a_scene_or_a_scene_error(changes):
     data = scene_dict({})
@@ -100,7 +100,7 @@ _NUMERIC = sorted(
 )
 
 
-@hypothesis.settings(max_examples=60, deadline=None)
+@hypothesis.settings(max_examples=60, deadline=None, derandomize=True, database=None)
 @hypothesis.given(
     st.lists(
         st.tuples(
