@@ -67,6 +67,11 @@ from ._stepper import advance as advance
 from ._stepper import energies as energies
 from ._stepper import initial_state as initial_state
 from ._stepper import step as step
+from ._sweep import Sweep as Sweep
+from ._sweep import SweepData as SweepData
+from ._sweep import SweepSolution as SweepSolution
+from ._sweep import read_sweep as read_sweep
+from ._sweep import solve_sweep as solve_sweep
 from ._version import __version__ as __version__
 from .scene import Scene as Scene
 from .scene import load_scene as load_scene

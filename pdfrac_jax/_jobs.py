@@ -19,6 +19,7 @@ def run_scene(
     overwrite: bool = False,
     resume: bool = False,
     restart_every: float | None = 30.0,
+    devices=None,
 ) -> Solution:
     """Build and run a scene; with `output`, frames stream to HDF5 (+ XDMF) as they come.
 
@@ -26,7 +27,7 @@ def run_scene(
         scene: a Scene (built here) or an already built Setup.
         output: the HDF5 run file, or None to keep the frames in memory only.
         progress: print a progress line to stderr.
-        overwrite, resume, restart_every: see `solve`.
+        overwrite, resume, restart_every, devices: see `solve`.
 
     Returns:
         The Solution (frames kept in memory only when there is no output file).
@@ -39,6 +40,7 @@ def run_scene(
         overwrite=overwrite,
         resume=resume,
         restart_every=restart_every,
+        devices=devices,
     )
 
 

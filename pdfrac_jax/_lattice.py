@@ -14,6 +14,7 @@ import math
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
+from jax import lax
 from jaxtyping import Array, Bool, Float
 
 from ._errors import SceneError
@@ -63,6 +64,11 @@ class Lattice(eqx.Module):
     horizon: Float[Array, ""]
     material: Bool[Array, "*grid"]
     intact0: Bool[Array, "bonds *grid"]
+    # Inside `shard_map` (see `_sharding`), a lattice is one slab of the grid along its
+    # first axis: `shape` is the slab's, and `pad` fills that axis's halo from the
+    # neighbouring slabs (lax.ppermute over the mesh axis `shard_axis`) instead of zeros.
+    shard_axis: str | None = eqx.field(static=True, default=None, kw_only=True)
+    shard_count: int = eqx.field(static=True, default=1, kw_only=True)
 
     @property
     def dim(self) -> int:
@@ -104,8 +110,34 @@ class Lattice(eqx.Module):
     def pad(self, x: Array, width: int | None = None, fill=0) -> Array:
         """Halo of `width` (default `halo`) filled with `fill` around the trailing grid axes."""
         width = self.halo if width is None else width
-        widths = [(0, 0)] * (x.ndim - self.dim) + [(width, width)] * self.dim
-        return jnp.pad(x, widths, constant_values=fill)
+        lead = x.ndim - self.dim
+        if self.shard_axis is None:
+            widths = [(0, 0)] * lead + [(width, width)] * self.dim
+            return jnp.pad(x, widths, constant_values=fill)
+        widths = [(0, 0)] * (lead + 1) + [(width, width)] * (self.dim - 1)
+        x = jnp.pad(x, widths, constant_values=fill)
+        return self._exchange_halo(x, lead, width, fill)
+
+    def _exchange_halo(self, x: Array, axis: int, width: int, fill) -> Array:
+        """x grown by `width` along `axis` on both sides with the neighbouring slabs'
+        edge values (`fill` beyond the first and last slab): one ppermute each way."""
+        n = self.shard_count
+        if x.shape[axis] < width:
+            raise ValueError(
+                f"a slab of {x.shape[axis]} nodes is thinner than the halo of {width} it must "
+                "send; use fewer devices along x."
+            )
+        low = lax.slice_in_dim(x, 0, width, axis=axis)
+        high = lax.slice_in_dim(x, x.shape[axis] - width, x.shape[axis], axis=axis)
+        # Slab i's high edge is slab i+1's low halo, and its low edge slab i-1's high halo;
+        # the first and last slabs receive nothing (zeros) from ppermute.
+        from_below = lax.ppermute(high, self.shard_axis, [(i, i + 1) for i in range(n - 1)])
+        from_above = lax.ppermute(low, self.shard_axis, [(i + 1, i) for i in range(n - 1)])
+        if fill != 0:
+            index = lax.axis_index(self.shard_axis)
+            from_below = jnp.where(index == 0, jnp.asarray(fill, x.dtype), from_below)
+            from_above = jnp.where(index == n - 1, jnp.asarray(fill, x.dtype), from_above)
+        return jnp.concatenate([from_below, x, from_above], axis=axis)
 
     def window(self, offset, lead: int, pad: int | None = None, margin: int = 0) -> tuple:
         start = (self.halo if pad is None else pad) - margin

@@ -8,30 +8,9 @@ import warnings
 import jax
 import numpy as np
 
+from ._cli_common import _default_compile_cache, _enable_compile_cache, _enable_precision
+from ._cli_sweep import add_sweep_options, add_sweep_parser, sweep_info
 from ._errors import RunFileError, RunInterrupted, SceneError, SimulationError
-
-
-def _enable_precision(scene_arg):
-    # float64 scenes need 64-bit JAX, which must be switched on before any array exists.
-    from .scene import Scene, load_scene
-
-    scene = scene_arg if isinstance(scene_arg, Scene) else load_scene(scene_arg)
-    if scene.precision == "float64":
-        jax.config.update("jax_enable_x64", True)
-    return scene
-
-
-def _default_compile_cache() -> str:
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return os.environ.get("PDFRAC_COMPILE_CACHE", os.path.join(base, "pdfrac_jax", "xla"))
-
-
-def _enable_compile_cache(path: str) -> None:
-    # JAX's persistent cache: a rerun of a scene of the same size and precision loads its
-    # compiled steps and frames (~2.5 s on the paper grid) instead of compiling them.
-    if path and path != "off":
-        jax.config.update("jax_compilation_cache_dir", path)
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
 
 
 def _cmd_run(args) -> int:
@@ -64,6 +43,7 @@ def _cmd_run(args) -> int:
             overwrite=args.overwrite,
             resume=bool(args.resume),
             restart_every=args.restart_every,
+            devices=args.devices,
         )
     except RunInterrupted as exc:
         print(f"pdfrac: {exc}; continue with: pdfrac run --resume {output}", file=sys.stderr)
@@ -85,6 +65,8 @@ def _cmd_run(args) -> int:
 def _cmd_info(args) -> int:
     from ._jobs import describe
 
+    if args.vary:
+        return sweep_info(args)
     scene = _enable_precision(args.scene)
     info = describe(scene, timing_steps=0 if args.no_timing else 20)
     print(f"scene:            {info['title']}")
@@ -144,8 +126,23 @@ def _cmd_calibrate(args) -> int:
 
 
 def _cmd_bench(args) -> int:
-    from .bench import bench, bench_chunks, bench_gradient, bench_memory, bench_paper_run
+    from .bench import (
+        bench,
+        bench_chunks,
+        bench_gradient,
+        bench_memory,
+        bench_paper_run,
+        bench_scale,
+        bench_sweep,
+    )
 
+    if args.scale:
+        bench_scale()
+        return 0
+
+    if args.sweep:
+        bench_sweep(repeats=args.repeats)
+        return 0
     if args.gradient:
         bench_gradient(repeats=args.repeats)
         return 0
@@ -219,6 +216,12 @@ def main(argv=None) -> int:
         help="wall-clock seconds between restart points in the run file (default 30)",
     )
     p.add_argument(
+        "--devices",
+        type=int,
+        metavar="N",
+        help="split the grid along x over N devices (shard_map with a halo exchange)",
+    )
+    p.add_argument(
         "--compile-cache",
         default=_default_compile_cache(),
         metavar="DIR",
@@ -234,7 +237,9 @@ def main(argv=None) -> int:
     p = sub.add_parser("info", help="nodes, bonds, memory, dt limit, estimated run time")
     p.add_argument("scene", nargs="?", help="built-in scene name or TOML file")
     p.add_argument("--no-timing", action="store_true", help="skip the 20-step timing")
+    add_sweep_options(p, required=False)
     p.set_defaults(func=_cmd_info)
+    add_sweep_parser(sub)
     p = sub.add_parser(
         "calibrate",
         help="fit C, beta and J to a material on a lattice; or, for a job with an [inverse] "
@@ -262,6 +267,16 @@ def main(argv=None) -> int:
         "--memory",
         action="store_true",
         help="instead: peak memory of runs against the estimate checked before a build",
+    )
+    p.add_argument(
+        "--scale",
+        action="store_true",
+        help="instead: ms/step and peak memory up to 10 M nodes; the grid split over 2 devices",
+    )
+    p.add_argument(
+        "--sweep",
+        action="store_true",
+        help="instead: N vmapped sweep members against N runs one by one (N = 2..16)",
     )
     p.add_argument(
         "--paper-run",

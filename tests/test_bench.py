@@ -62,3 +62,11 @@ def test_precision_ratio():
 
     r = precision_ratio("30k", steps=3, rounds=2)
     assert r["float32_ms"] > 0 and r["float64_ms"] > 0 and r["ratio"] > 0.5
+
+
+def test_sweep_bench_rows():
+    from pdfrac_jax.bench import bench_sweep
+
+    rows = bench_sweep(scenes=("small",), sizes=(2,), steps=2, repeats=1)
+    assert len(rows) == 1 and rows[0]["n"] == 2
+    assert rows[0]["single_ms"] > 0 and rows[0]["batch_ms"] > 0

@@ -40,3 +40,23 @@ def test_gradient_example_matches_finite_differences():
     match = re.search(r"autodiff ([0-9.e+-]+), central differences ([0-9.e+-]+)", out)
     grad, fd = (float(x) for x in match.groups())
     assert grad > 0 and abs(grad / fd - 1) < 1e-6
+
+
+def test_branching_threshold_example_runs_its_sweeps(tmp_path):
+    # 50 us of the paper plate: no crack grows yet, so nothing branches and nothing is refined.
+    out = _run(
+        "branching_threshold.py",
+        "--end",
+        "50e-6",
+        "--members",
+        "2",
+        "--rounds",
+        "2",
+        "--out",
+        str(tmp_path),
+    )
+    assert "round 0: 2 members" in out and "nothing to refine" in out
+    table = (tmp_path / "branching_threshold.txt").read_text().splitlines()
+    assert len(table) == 3 and "none" in table[1]
+    assert (tmp_path / "branching_threshold_round0.h5").exists()
+    assert (tmp_path / "branching_threshold_round0.csv").exists()

@@ -9,6 +9,7 @@ recalibrated.
 import abc
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float
 
@@ -22,7 +23,11 @@ def smooth_cutoff(x):
 
 
 def check_ratio(name, value, lower, fix):
-    if not float(value) > lower:
+    try:  # tracer-safe: values traced under jit/vmap are checked where they were made
+        value_f, lower_f = float(value), float(lower)
+    except (TypeError, jax.errors.ConcretizationTypeError):
+        return
+    if not value_f > lower_f:
         raise SceneError(f"degradation.{name} = {value!r} must exceed {lower}; {fix}")
 
 

@@ -1,6 +1,7 @@
 """Instant breaking at k r_c: the seed's simulations."""
 
-import equinox as eqx
+import jax.numpy as jnp
+from jaxtyping import Array, Float
 
 from ._base import AbstractDegradation, check_ratio
 
@@ -12,10 +13,12 @@ class InstantBreak(AbstractDegradation):
     bond carries nothing.
     """
 
-    break_ratio: float = eqx.field(static=True, default=3.0)
+    # An array leaf (weakly typed: it takes the run's precision), so sweeps vary it in one batch.
+    break_ratio: Float[Array, ""]
 
-    def __check_init__(self):
-        check_ratio("break_ratio", self.break_ratio, 0.0, "bonds break at r > break_ratio * r_c.")
+    def __init__(self, break_ratio=3.0):
+        check_ratio("break_ratio", break_ratio, 0.0, "bonds break at r > break_ratio * r_c.")
+        self.break_ratio = jnp.asarray(break_ratio)
 
     def update(self, intact, history, r, r_c, dt):
         return intact & (r <= self.break_ratio * r_c), history

@@ -1,7 +1,7 @@
 """The seed's max-strain law (eq. dfs2): gamma = h(largest r seen)."""
 
-import equinox as eqx
 import jax.numpy as jnp
+from jaxtyping import Array, Float
 
 from ._base import AbstractDegradation, check_ratio, smooth_cutoff
 
@@ -13,17 +13,17 @@ class MaxStrainDegradation(AbstractDegradation):
     broken_ratio r_c on.
     """
 
-    onset_ratio: float = eqx.field(static=True, default=1.0)
-    broken_ratio: float = eqx.field(static=True, default=3.0)
+    # Array leaves (weakly typed: they take the run's precision), so sweeps vary them.
+    onset_ratio: Float[Array, ""]
+    broken_ratio: Float[Array, ""]
 
-    def __check_init__(self):
-        check_ratio("onset_ratio", self.onset_ratio, 0.0, "degradation starts at onset_ratio*r_c.")
+    def __init__(self, onset_ratio=1.0, broken_ratio=3.0):
+        check_ratio("onset_ratio", onset_ratio, 0.0, "degradation starts at onset_ratio*r_c.")
         check_ratio(
-            "broken_ratio",
-            self.broken_ratio,
-            self.onset_ratio,
-            "it must be above onset_ratio (r^D > r^+).",
+            "broken_ratio", broken_ratio, onset_ratio, "it must be above onset_ratio (r^D > r^+)."
         )
+        self.onset_ratio = jnp.asarray(onset_ratio)
+        self.broken_ratio = jnp.asarray(broken_ratio)
 
     def init_history(self, r):
         return r

@@ -95,9 +95,12 @@ def run_chunks(
     done: int = 0,
     stop=None,
     restart_every: float | None = None,
+    advance_steps=advance,
 ) -> Solution:
     """The chunk loop. `done`: steps already run (a resumed run starts after them, on
-    the same chunk boundaries as the uninterrupted run, hence the same arithmetic)."""
+    the same chunk boundaries as the uninterrupted run, hence the same arithmetic);
+    advance_steps(sim, state, n): the program that runs a chunk (`advance`, or its
+    sharded form for a grid split over devices)."""
     dt = float(sim.dt)
     save_steps = [s for s in saveat.all_steps if s <= n_steps]
     save_set = set(save_steps)
@@ -200,7 +203,7 @@ def run_chunks(
             continue
         chunk = target - current
         t0 = _time.perf_counter()
-        start, state = state, advance(sim, state, chunk)
+        start, state = state, advance_steps(sim, state, chunk)
         compiled = chunk not in compiled_lengths
         if compiled:  # the call returned after compiling the new scan length
             clock["compile"] += _time.perf_counter() - t0

@@ -2,13 +2,16 @@
 
 import contextlib
 import dataclasses
+import functools
 from collections.abc import Callable
 
 import jax
 
 from .._errors import RunFileError
 from .._runfile import H5Writer
+from .._sharding import advance_sharded, check_grid_split, device_list, grid_mesh, place_on_grid
 from .._state import State
+from .._stepper import advance
 from .._version import __version__
 from ._frames import _frame
 from ._loop import host_state, run_chunks
@@ -33,6 +36,7 @@ def solve(
     restart_every: float | None = 30.0,
     progress: bool | Callable = False,
     keep_frames: bool | None = None,
+    devices=None,
 ) -> Solution:
     """Run a Setup: the one entry point from a built scene to its result.
 
@@ -54,6 +58,10 @@ def solve(
             state at a chunk boundary; None: only at the start and when interrupted).
         progress: print a progress line to stderr (or a callable(step, n_steps, t)).
         keep_frames: keep the frames in the Solution (default: unless `output`).
+        devices: split the grid along x over these devices (a count or a list of jax
+            devices; default one): `shard_map` over slabs with a halo exchange per
+            step. u, v and the bonds are bit-identical to one device's; the energy sums
+            may differ in the last bits (summation order).
 
     Returns:
         A Solution with the saved frames (of this call), the final state and timings.
@@ -78,6 +86,13 @@ def solve(
     energy_tolerance = setup.energy_tolerance if energy_tolerance is None else energy_tolerance
     check_every = setup.check_every if check_every is None else check_every
     keep_frames = output is None if keep_frames is None else keep_frames
+    advance_steps = advance
+    if devices is not None and len(device_list(devices)) > 1:
+        mesh = grid_mesh(devices)
+        check_grid_split(sim.lattice, mesh.devices.size)  # before any file or compile
+        shape = sim.lattice.shape
+        sim, state = place_on_grid(sim, mesh, shape), place_on_grid(state, mesh, shape)
+        advance_steps = functools.partial(advance_sharded, mesh=mesh)
     if resume and output is None:
         raise ValueError("solve(resume=True) needs the run file to continue: output=PATH.")
     done, writer = 0, None
@@ -86,6 +101,8 @@ def solve(
             writer, saved = H5Writer.reopen(output, lattice=sim.lattice)
             start_step = int(state.step)
             state = _state_from_host(saved, state, output)
+            if advance_steps is not advance:
+                state = place_on_grid(state, mesh, shape)
             done = int(state.step) - start_step
         else:
             writer = _create_writer(setup, output, state, saveat, n_steps, overwrite)
@@ -104,6 +121,7 @@ def solve(
             done=done,
             stop=stop,
             restart_every=restart_every,
+            advance_steps=advance_steps,
         )
         if writer is not None:
             timings = dict(

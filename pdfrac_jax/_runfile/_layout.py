@@ -37,7 +37,9 @@ def from_file_layout(name: str, values: np.ndarray) -> np.ndarray:
     return values.swapaxes(-1, -2)
 
 
-def check_output(path: str, *, overwrite: bool = False, resume: bool = False) -> None:
+def check_output(
+    path: str, *, overwrite: bool = False, resume: bool = False, resumable: bool = True
+) -> None:
     """Refuse, in one line, an output the run must not or cannot write (before any work).
 
     A run file ends in .h5 or .hdf5 (so it is never a scene file), lives in an existing
@@ -63,9 +65,10 @@ def check_output(path: str, *, overwrite: bool = False, resume: bool = False) ->
         raise RunFileError(f"output {path!r}: the folder {folder!r} is not writable.")
     if os.path.exists(path):
         if not overwrite:
+            again = f"--resume {path} to continue it, " if resumable else ""
             raise RunFileError(
                 f"output {path!r} exists; pass --overwrite (overwrite=True) to replace it, "
-                f"--resume {path} to continue it, or choose another name."
+                f"{again}or choose another name."
             )
         if not h5py.is_hdf5(path):
             raise RunFileError(

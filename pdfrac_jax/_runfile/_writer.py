@@ -55,24 +55,16 @@ class H5Writer:
         at the start `state`; built under a temporary name and renamed into place."""
         if lattice.dim != 2:
             raise NotImplementedError("HDF5 output is written for 2D scenes only.")
-        check_output(path, overwrite=overwrite)
-        folder, name = os.path.split(os.path.abspath(path))
-        _remove_stale_partials(folder, name)
-        partial = os.path.join(folder, f".{name}.{os.getpid()}.partial")
-        f = open_run_file(partial, "w")
-        try:
+
+        def build(f):
             cls._layout(f, lattice, frame_shapes, planned, scene_toml, title, version, parameters)
             RestartSlots.create(f, state, series=cls._series_names(planned))
             f.flush()
             writer = cls(path, f, lattice)
             writer.restart.write(state, writer.rows())
-            os.replace(partial, path)
-        except BaseException:
-            f.close()
-            with contextlib.suppress(OSError):
-                os.remove(partial)
-            raise
-        return writer
+            return writer
+
+        return create_in_place(path, build, overwrite=overwrite)
 
     @classmethod
     def reopen(cls, path: str, *, lattice) -> tuple["H5Writer", dict]:
@@ -213,6 +205,26 @@ class H5Writer:
             else:
                 reason = f"failed: {type(exc).__name__}: {exc}"
             self.close(completed=False, status=reason.splitlines()[0][:500])
+
+
+def create_in_place(path: str, build, *, overwrite: bool = False, resumable: bool = True):
+    """A new HDF5 file at `path`, laid out by build(file) under a temporary name and
+    renamed into place only when that succeeded (a kill meanwhile leaves no half-made
+    file under the name); returns what build returns. Refuses what `check_output` refuses."""
+    check_output(path, overwrite=overwrite, resumable=resumable)
+    folder, name = os.path.split(os.path.abspath(path))
+    _remove_stale_partials(folder, name)
+    partial = os.path.join(folder, f".{name}.{os.getpid()}.partial")
+    f = open_run_file(partial, "w")
+    try:
+        result = build(f)
+        os.replace(partial, path)
+    except BaseException:
+        f.close()
+        with contextlib.suppress(OSError):
+            os.remove(partial)
+        raise
+    return result
 
 
 def _remove_stale_partials(folder: str, name: str) -> None:

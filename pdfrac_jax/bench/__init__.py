@@ -11,6 +11,7 @@ as the baseline) with the ratio and the largest force difference between the two
 from ._gradient import bench_gradient as bench_gradient
 from ._memory import bench_memory as bench_memory
 from ._paper_run import bench_paper_run as bench_paper_run
+from ._scale import bench_scale as bench_scale
 from ._step import GRIDS as GRIDS
 from ._step import NumpyStepper as NumpyStepper
 from ._step import bench as bench
@@ -18,3 +19,4 @@ from ._step import bench_chunks as bench_chunks
 from ._step import measure_step as measure_step
 from ._step import paper_like_scene as paper_like_scene
 from ._step import precision_ratio as precision_ratio
+from ._sweep import bench_sweep as bench_sweep

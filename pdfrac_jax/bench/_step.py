@@ -42,7 +42,7 @@ class NumpyStepper:
         self.rho = float(model.density)
         self.C = float(model.potential.C)
         self.beta = float(model.potential.beta)
-        self.r_break = model.degradation.break_ratio * float(model.potential.critical_r)
+        self.r_break = float(model.degradation.break_ratio) * float(model.potential.critical_r)
         L = np.asarray(lat.bond_lengths(), dtype=np.float64)
         from .._model import kernel, pair_energy_weight
 

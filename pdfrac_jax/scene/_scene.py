@@ -254,6 +254,12 @@ class Scene(Spec):
                 field[c][inside] = spec.force[c]
             loads.append(BodyForce(jnp.asarray(field, dtype), spec.build_time_function()))
         sim = Simulation(model, lattice, tuple(loads), jnp.asarray(dt, dtype))
+        # Every real parameter in the scene's precision: the laws and time functions keep
+        # their scalars weakly typed, which under 64-bit JAX made them float64 in a
+        # float32 run (a vmapped sweep then rounded t / duration differently).
+        sim = jax.tree.map(
+            lambda x: x.astype(dtype) if jnp.issubdtype(x.dtype, jnp.floating) else x, sim
+        )
         n_steps = int(np.ceil(self.time.end / dt - 1e-9))
         require(
             n_steps >= 1,

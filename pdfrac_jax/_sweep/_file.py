@@ -1,0 +1,284 @@
+"""The sweep file: one HDF5 file with a member axis, written batch by batch and flushed
+frame by frame; read back whole or one member at a time (as a run file's RunData).
+
+Layout (2D arrays as in a run file: row = y, column = x, vector components last):
+  /                          attrs: format "pdfrac sweep", version, n_members, n_steps,
+                             dt (s), keys, completed, status
+  /scene                     TOML text of the base scene ("" for members made in Python)
+  /grid/x, /grid/y           node coordinates (m); /grid/material (node mask)
+  /members/<key>             [n_members] the varied values, attrs units
+  /members/scene             [n_members] each member's scene TOML
+  /members/status            [n_members] "pending", "completed", "non-finite at step ...",
+                             "energy balance broken at step ..."
+  /members/finite            [n_members] bool; /members/nonfinite_step (-1: finite)
+  /members/completed         [n_members] bool
+  /time, /steps              [n_frames] (s, and step index)
+  /energies/<name>           [n_members, n_frames] (J/m), NaN until written
+  /fields/<name>/values      [n_members, n_saved, ny, nx(, 2)] (gzip), NaN until written
+  /fields/<name>/time        [n_saved] (s)
+  /summary/<column>          [n_members] the summary table (also written as CSV)
+"""
+
+import dataclasses
+import os
+
+import h5py
+import numpy as np
+
+from .._errors import RunFileError
+from .._fields import ENERGY_NAMES, ENERGY_UNITS, FIELDS
+from .._runfile import RunData
+from .._runfile._layout import from_file_layout, open_run_file, to_file_layout
+from .._runfile._writer import create_in_place
+
+FORMAT = "pdfrac sweep"
+
+
+class SweepWriter:
+    """Writes a sweep's frames member rows at a time; flushed after every frame."""
+
+    def __init__(self, path: str, file: h5py.File):
+        self.path = path
+        self.file = file
+
+    @classmethod
+    def create(
+        cls,
+        path: str,
+        *,
+        lattice,
+        sweep,
+        frame_shapes: dict,
+        save_steps: list[int],
+        field_steps: dict[str, list[int]],
+        dt: float,
+        version: str,
+        overwrite: bool = False,
+    ) -> "SweepWriter":
+        """A new sweep file with every dataset at its final size (NaN-filled)."""
+        n = sweep.n_members
+
+        def build(f):
+            f.attrs.update(
+                format=FORMAT,
+                version=version,
+                n_members=n,
+                n_steps=sweep.template.n_steps,
+                dt=dt,
+                keys=list(sweep.parameters),
+                completed=False,
+                status="running",
+                units="SI (m, s, kg; energies J/m per unit thickness)",
+            )
+            f.attrs["dt_units"] = "s"
+            base = sweep.template.scene
+            f.create_dataset(
+                "scene", data="" if base is None else base.to_toml(), dtype=h5py.string_dtype()
+            )
+            x, y = lattice.coordinates()
+            g = f.create_group("grid")
+            for name, data in (("x", x), ("y", y)):
+                g.create_dataset(name, data=data).attrs["units"] = "m"
+            g.create_dataset("material", data=np.asarray(lattice.material).T.astype(np.uint8))
+            m = f.create_group("members")
+            for key, values in sweep.parameters.items():
+                data = np.asarray(values)
+                if data.dtype.kind in "OUS":
+                    data = data.astype(h5py.string_dtype())
+                m.create_dataset(key, data=data).attrs["units"] = sweep.units.get(key, "")
+            texts = ["" if s is None else s.to_toml() for s in sweep.scenes]
+            m.create_dataset(
+                "scene", data=np.asarray(texts, dtype=object), dtype=h5py.string_dtype()
+            )
+            m.create_dataset(
+                "status", data=np.asarray(["pending"] * n, dtype=object), dtype=h5py.string_dtype()
+            )
+            m.create_dataset("finite", data=np.ones(n, bool))
+            m.create_dataset("nonfinite_step", data=np.full(n, -1, np.int64))
+            m.create_dataset("completed", data=np.zeros(n, bool))
+            f.create_dataset("time", data=np.asarray(save_steps, np.float64) * dt)
+            f["time"].attrs["units"] = "s"
+            f.create_dataset("steps", data=np.asarray(save_steps, np.int64))
+            e = f.create_group("energies")
+            if "energies" in frame_shapes:
+                for key in ENERGY_NAMES:
+                    ds = e.create_dataset(
+                        key,
+                        shape=(n, len(save_steps)),
+                        dtype=frame_shapes["energies"][key].dtype,
+                        fillvalue=np.nan,
+                    )
+                    ds.attrs["units"] = ENERGY_UNITS
+            fg = f.create_group("fields")
+            for name, steps in field_steps.items():
+                spec = FIELDS[name]
+                shape = frame_shapes[name].shape
+                shape = shape[1:][::-1] + shape[:1] if spec.vector else shape[::-1]
+                ds = fg.create_dataset(
+                    f"{name}/values",
+                    shape=(n, len(steps)) + shape,
+                    dtype=frame_shapes[name].dtype,
+                    chunks=(1, 1) + shape,
+                    compression="gzip",
+                    compression_opts=1,
+                    shuffle=True,
+                    fillvalue=np.nan,
+                )
+                ds.attrs["units"] = spec.units
+                fg.create_dataset(f"{name}/time", data=np.asarray(steps, np.float64) * dt)
+                fg[f"{name}/time"].attrs["units"] = "s"
+            f.flush()
+            return cls(path, f)
+
+        return create_in_place(path, build, overwrite=overwrite, resumable=False)
+
+    def write_frame(self, members: slice, frame_index: int, field_index: dict, frame: dict):
+        """One frame of a batch: frame[name] has a leading member axis."""
+        f = self.file
+        for name, k in field_index.items():
+            values = np.asarray(frame[name])
+            rows = np.stack([to_file_layout(name, v) for v in values])
+            f[f"fields/{name}/values"][members, k] = rows
+        if "energies" in frame:
+            for key in ENERGY_NAMES:
+                f[f"energies/{key}"][members, frame_index] = np.asarray(frame["energies"][key])
+        f.flush()
+
+    def write_members(self, members: slice, *, status, finite, nonfinite_step, completed):
+        m = self.file["members"]
+        m["status"][members] = np.asarray(status, dtype=object)
+        m["finite"][members] = np.asarray(finite, bool)
+        m["nonfinite_step"][members] = np.asarray(nonfinite_step, np.int64)
+        m["completed"][members] = np.asarray(completed, bool)
+        self.file.flush()
+
+    def write_summary(self, table: dict[str, np.ndarray], units: dict[str, str]):
+        g = self.file.require_group("summary")
+        for name, values in table.items():
+            values = np.asarray(values)
+            if values.dtype.kind in "OUS":
+                values = values.astype(object)
+                ds = g.create_dataset(name, data=values, dtype=h5py.string_dtype())
+            else:
+                ds = g.create_dataset(name, data=values)
+            ds.attrs["units"] = units.get(name, "")
+        self.file.flush()
+
+    def close(self, *, completed: bool, status: str = "", attrs: dict | None = None):
+        if self.file is None:
+            return
+        try:
+            self.file.attrs["completed"] = completed
+            self.file.attrs["status"] = status or ("completed" if completed else "stopped")
+            for k, v in (attrs or {}).items():
+                self.file.attrs[k] = v
+        finally:
+            self.file.close()
+            self.file = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        if self.file is not None:
+            reason = "stopped" if exc is None else f"failed: {type(exc).__name__}: {exc}"
+            self.close(completed=False, status=reason.splitlines()[0][:500])
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepData:
+    """A sweep file read back: parameters {key: [n_members]} with units, member scenes,
+    status, finite and nonfinite_step per member, frame times (s) and steps, energies
+    {name: [n_members, n_frames]} (J/m), field_times {name: [n_saved]} (s), the summary
+    table {column: [n_members]}, node coordinates x, y (m), and the file's outcome."""
+
+    path: str
+    x: np.ndarray
+    y: np.ndarray
+    parameters: dict
+    units: dict
+    scenes: list
+    status: list
+    finite: np.ndarray
+    nonfinite_step: np.ndarray
+    times: np.ndarray
+    steps: np.ndarray
+    energies: dict
+    field_times: dict
+    summary: dict
+    completed: bool
+    file_status: str
+
+    @property
+    def n_members(self) -> int:
+        return len(self.status)
+
+    def field(self, name: str, member: int) -> np.ndarray:
+        """Field `name` of one member over its saved frames, in the solver's layout."""
+        with _open(self.path) as f:
+            return from_file_layout(name, f[f"fields/{name}/values"][member])
+
+    def member_run(self, member: int, fields: tuple[str, ...] | None = None) -> RunData:
+        """Member i as a run file's RunData (for `pdfrac_jax.analysis.analyse`)."""
+        names = tuple(self.field_times) if fields is None else fields
+        return RunData(
+            x=self.x,
+            y=self.y,
+            scene_toml=self.scenes[member],
+            times=self.times,
+            energies={k: v[member] for k, v in self.energies.items()},
+            field_times={k: self.field_times[k] for k in names},
+            fields={k: self.field(k, member) for k in names},
+            completed=self.status[member] == "completed",
+            status=self.status[member],
+        )
+
+
+def _open(path: str) -> h5py.File:
+    if not os.path.isfile(path) or not h5py.is_hdf5(path):
+        raise RunFileError(f"sweep file {path!r} is missing or not an HDF5 file.")
+    f = open_run_file(path, "r")
+    if f.attrs.get("format") != FORMAT:
+        f.close()
+        raise RunFileError(f"{path!r} is an HDF5 file but not a pdfrac sweep file.")
+    return f
+
+
+def _text(values) -> list[str]:
+    return [v.decode() if isinstance(v, bytes) else str(v) for v in values]
+
+
+def read_sweep(path: str) -> SweepData:
+    """Read a sweep file written by `solve_sweep(..., output=path)` or `pdfrac sweep`
+    (fields stay in the file: `SweepData.field` and `member_run` read them)."""
+    with _open(path) as f:
+        m = f["members"]
+        keys = list(_text(f.attrs["keys"]))
+        parameters, units = {}, {}
+        for key in keys:
+            values = m[key][:]
+            parameters[key] = np.asarray(_text(values)) if values.dtype.kind in "OS" else values
+            units[key] = str(m[key].attrs.get("units", ""))
+        summary = {}
+        if "summary" in f:
+            for name, ds in f["summary"].items():
+                values = ds[:]
+                summary[name] = np.asarray(_text(values)) if values.dtype.kind in "OS" else values
+        return SweepData(
+            path=path,
+            x=f["grid/x"][:],
+            y=f["grid/y"][:],
+            parameters=parameters,
+            units=units,
+            scenes=_text(m["scene"][:]),
+            status=_text(m["status"][:]),
+            finite=m["finite"][:],
+            nonfinite_step=m["nonfinite_step"][:],
+            times=f["time"][:],
+            steps=f["steps"][:],
+            energies={k: v[:] for k, v in f["energies"].items()},
+            field_times={k: f[f"fields/{k}/time"][:] for k in f["fields"]},
+            summary=summary,
+            completed=bool(f.attrs.get("completed", False)),
+            file_status=str(f.attrs.get("status", "")),
+        )

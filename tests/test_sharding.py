@@ -1,0 +1,136 @@
+"""Beyond one device, on CPU: XLA's host platform split into 2 and 4 devices (in a child
+process, since the device count is fixed when JAX starts). One grid split along x
+(shard_map, halo exchange by ppermute) and sweep members split over a mesh must give
+what one device gives."""
+
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+CHILD = r"""
+import json, sys
+import jax
+jax.config.update("jax_enable_x64", True)
+import numpy as np
+import pdfrac_jax as pf
+from pdfrac_jax.scene import load_scene
+
+out = {"devices": jax.device_count()}
+for precision in ("float64", "float32"):
+    d = load_scene("small").to_dict()
+    d["precision"] = precision
+    d["time"]["end"] = 60e-6  # past the ramp: bonds break
+    setup = pf.Scene.from_dict(d).build()
+    ref = pf.solve(setup)
+    for n in (2, 4):
+        sol = pf.solve(setup, devices=n)
+        same = {f: bool(np.array_equal(np.asarray(getattr(sol.state, f)),
+                                       np.asarray(getattr(ref.state, f))))
+                for f in ("u", "v", "a", "intact")}
+        same["u frames"] = bool(np.array_equal(sol.fields["u"], ref.fields["u"]))
+        scale = max(float(np.max(np.abs(v))) for v in ref.energies.values())
+        rel = max(float(np.max(np.abs(sol.energies[k] - ref.energies[k]))) / scale
+                  for k in ref.energies)
+        derived = max(float(np.max(np.abs(sol.fields[k] - ref.fields[k])) /
+                            max(1e-30, float(np.max(np.abs(ref.fields[k])))))
+                      for k in ("damage", "W", "Z"))
+        out[f"grid {precision} {n}"] = dict(same=same, energy_rel=rel, derived_rel=derived,
+                                            broken=int((~np.asarray(ref.state.intact)).sum()))
+try:
+    pf.solve(load_scene("small").build(), devices=3)
+except pf.SceneError as exc:
+    out["split 3"] = str(exc)
+sweep = pf.Sweep.from_scene(load_scene("small"), {"load.0.force.1": [0.5e9, 0.55e9, 0.6e9]})
+one = pf.solve_sweep(sweep)
+for n in (2, 4):
+    sol = pf.solve_sweep(sweep, devices=n)
+    out[f"sweep {n}"] = dict(
+        u=bool(np.array_equal(sol.fields["u"], one.fields["u"])),
+        status=sol.status, batches=sol.batches,
+        energy=max(float(np.nanmax(np.abs(sol.energies[k] - one.energies[k])))
+                   for k in one.energies),
+    )
+print("RESULT " + json.dumps(out))
+"""
+
+
+@pytest.fixture(scope="module")
+def result():
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4")
+    out = subprocess.run(
+        [sys.executable, "-c", CHILD],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+        cwd=pathlib.Path(__file__).parent,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    line = next(x for x in out.stdout.splitlines() if x.startswith("RESULT "))
+    return json.loads(line[len("RESULT ") :])
+
+
+@pytest.mark.parametrize("n", [2, 4])
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_grid_split_along_x_is_bit_identical(result, precision, n):
+    assert result["devices"] == 4
+    r = result[f"grid {precision} {n}"]
+    assert r["broken"] > 100  # the run fractures: the bond state crosses the slabs too
+    assert all(r["same"].values()), r["same"]
+    # Energies (relative to the largest) and derived fields are sums over nodes and
+    # bonds: they differ by the order of summation only.
+    tol = 1e-12 if precision == "float64" else 2e-6
+    assert r["energy_rel"] < tol
+    assert r["derived_rel"] < (1e-12 if precision == "float64" else 1e-6)
+
+
+def test_a_grid_that_does_not_split_evenly_is_refused(result):
+    assert "do not split into 3 equal slabs" in result["split 3"]
+
+
+@pytest.mark.parametrize("n", [2, 4])
+def test_sweep_members_split_over_devices(result, n):
+    r = result[f"sweep {n}"]
+    assert r["u"] and r["status"] == ["completed"] * 3
+    assert r["energy"] < 1e-5
+    # Batches are a multiple of the device count (a short batch is padded).
+    assert all((stop - start) <= (4 if n == 4 else 2) for start, stop in r["batches"])
+
+
+def test_command_line_run_on_two_devices(tmp_path):
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2")
+    out = subprocess.run(
+        [sys.executable, "-m", "pdfrac_jax", "run", "small", "-o", "r.h5", "-q", "--devices", "2"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+        cwd=tmp_path,
+    )
+    assert out.returncode == 0, out.stderr
+    one = subprocess.run(
+        [sys.executable, "-m", "pdfrac_jax", "run", "small", "-o", "r1.h5", "-q"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+    )
+    assert one.returncode == 0, one.stderr
+    import h5py
+    import numpy as np
+
+    with h5py.File(tmp_path / "r.h5") as a, h5py.File(tmp_path / "r1.h5") as b:
+        assert np.array_equal(a["fields/u/values"][:], b["fields/u/values"][:])
+    bad = subprocess.run(
+        [sys.executable, "-m", "pdfrac_jax", "run", "small", "-o", "r2.h5", "--devices", "8"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+        cwd=tmp_path,
+    )
+    assert bad.returncode == 2 and "--xla_force_host_platform_device_count=8" in bad.stderr
