@@ -5,6 +5,7 @@ import time as _time
 import jax
 import numpy as np
 
+from ._cost import run_pieces
 from ._driver import Setup, Solution, solve
 from ._model import kernel
 from ._stepper import advance
@@ -52,7 +53,8 @@ def describe(scene: Scene | Setup, *, timing_steps: int = 20) -> dict:
         horizon_ratio, kernel_max (1/m^3), state_bytes, static_bytes, bytes_per_node,
         dt, dt_limit (s), n_steps; for a Scene the estimates made before building
         (estimated_peak_bytes of `pdfrac run`, estimated_compile_s of its step); with
-        timing: compile_s, ms_per_step, estimated_run_s.
+        timing: compile_s, ms_per_step, estimated_run_s, and pieces: what the step
+        program contains and what each piece of the run costs (`_cost.run_pieces`).
     """
     estimate = estimate_size(scene) if isinstance(scene, Scene) else None
     setup = scene.build() if isinstance(scene, Scene) else scene
@@ -87,4 +89,5 @@ def describe(scene: Scene | Setup, *, timing_steps: int = 20) -> dict:
         per_step = (_time.perf_counter() - t0) / timing_steps
         out["ms_per_step"] = 1e3 * per_step
         out["estimated_run_s"] = per_step * setup.n_steps + out["compile_s"]
+        out["pieces"] = run_pieces(setup, steps=timing_steps)
     return out

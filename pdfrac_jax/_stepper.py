@@ -28,6 +28,13 @@ class Simulation(eqx.Module):
     (say) C, beta, density or load amplitudes. `track_energy` (static) adds the
     damage-energy and external-work sums to each step; without them the energy
     residual is meaningless and `solve` skips its energy check.
+
+    frame_velocity (m/s, [d], or None): the State's u and v are then relative to a frame
+    translating at this uniform velocity (u = u_state + V t, v = v_state + V). Forces
+    depend on differences of u only, so the relative state evolves exactly as the
+    absolute one, but keeps the digits of the strains when the body travels far (a
+    float32 u of 1 m resolves 6e-8 m). Energies, external work and the saved u and v
+    are the absolute ones.
     """
 
     model: Model
@@ -35,6 +42,15 @@ class Simulation(eqx.Module):
     loads: tuple[BodyForce, ...]
     dt: Float[Array, ""]
     track_energy: bool = eqx.field(static=True, default=True, kw_only=True)
+    frame_velocity: Float[Array, " dim"] | None = eqx.field(default=None, kw_only=True)
+
+    def absolute(self, field: Float[Array, "dim *grid"], time, *, velocity: bool = False):
+        """u (or v, velocity=True) in the lab frame from the State's relative field."""
+        V = self.frame_velocity
+        if V is None:
+            return field
+        shift = V if velocity else V * time
+        return field + shift.reshape((-1,) + (1,) * (field.ndim - 1)).astype(field.dtype)
 
 
 def step(sim: Simulation, state: State) -> State:
@@ -92,7 +108,9 @@ def step(sim: Simulation, state: State) -> State:
     pending_damage = state.pending_damage_energy
     if sim.track_energy:
         b_old = body_force(sim.loads, state.time, u)
-        power = 0.5 * (b_old + b_new) * du
+        # The lab-frame displacement increment (the frame's share adds V dt).
+        du_lab = du if sim.frame_velocity is None else sim.absolute(du, dt)
+        power = 0.5 * (b_old + b_new) * du_lab
         # Components added one by one: jnp.sum(axis=0) becomes a YNNPACK reduction on
         # CPU that took 1.8 ms/step on the paper grid; this stays in a loop fusion.
         work = lattice.node_volume() * sum(power[c] for c in range(lattice.dim))
@@ -205,8 +223,11 @@ def first_nonfinite_step(sim: Simulation, state: State, n_steps: int) -> Int[Arr
 
 
 def kinetic_energy(sim: Simulation, state: State) -> Float[Array, ""]:
-    """K = sum_x rho |v|^2 / 2 V."""
-    return 0.5 * sim.model.density * sim.lattice.node_volume() * jnp.sum(state.v**2)
+    """K = sum_x rho |v|^2 / 2 V (v in the lab frame)."""
+    v = sim.absolute(state.v, state.time, velocity=True)
+    if sim.frame_velocity is not None:
+        v = jnp.where(sim.lattice.material, v, 0.0)
+    return 0.5 * sim.model.density * sim.lattice.node_volume() * jnp.sum(v**2)
 
 
 def energies(sim: Simulation, state: State) -> dict[str, Float[Array, ""]]:

@@ -94,6 +94,16 @@ def _cmd_info(args) -> int:
         print(f"compile:          {info['compile_s']:.2f} s (20 steps)")
         print(f"time per step:    {info['ms_per_step']:.2f} ms")
         print(f"estimated run:    {info['estimated_run_s']:.1f} s (without saves)")
+        print(
+            "what the run is made of (measured on this grid; the step's parts as increments"
+            " between whole compiled variants, timed in alternation: XLA fuses each variant"
+            " anew, so an increment can be negative):"
+        )
+        print(f"  {'piece':24s} {'ms':>9s} {'x calls':>8s} {'= s/run':>8s}  what")
+        for r in info["pieces"]:
+            print(
+                f"  {r['piece']:24s} {r['ms']:9.3f} {r['calls']:8d} {r['run_s']:8.2f}  {r['what']}"
+            )
     return 0
 
 

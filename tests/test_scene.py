@@ -183,8 +183,13 @@ def test_geometry_union_and_difference():
 
 def test_initial_conditions_from_toml():
     scene = _small(initial={"velocity": [1.5, -0.5], "displacement_gradient": [[1e-5, 0], [0, 0]]})
-    state = scene.build().state
-    np.testing.assert_allclose(np.asarray(state.v[:, 10, 10]), [1.5, -0.5])
+    setup = scene.build()
+    state = setup.state
+    # The uniform velocity is the frame's; the state's velocity is relative to it.
+    np.testing.assert_allclose(np.asarray(setup.simulation.frame_velocity), [1.5, -0.5])
+    assert float(np.abs(np.asarray(state.v)).max()) == 0.0
+    v = pf.compute_frame(setup.simulation, state, ("v",), energies=False)["v"]
+    np.testing.assert_allclose(np.asarray(v[:, 10, 10]), [1.5, -0.5])
     x = scene.build().points[..., 0]
     np.testing.assert_allclose(np.asarray(state.u[0]), 1e-5 * x, rtol=1e-6)
     assert Scene.from_toml(scene.to_toml()) == scene

@@ -28,6 +28,6 @@ class Probe(AbstractObservable):
         return cls(tuple(tuple(int(i) for i in row) for row in index), field)
 
     def __call__(self, sim, state):
-        values = getattr(state, self.field)
+        values = sim.absolute(getattr(state, self.field), state.time, velocity=self.field == "v")
         index = tuple(jnp.asarray([n[d] for n in self.nodes]) for d in range(values.ndim - 1))
         return values[(slice(None),) + index].T

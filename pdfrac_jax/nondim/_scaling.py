@@ -47,7 +47,15 @@ def _convert(sim: Simulation, s: Scales, forward: bool) -> Simulation:
     )
     loads = tuple(load.scaled(L, T0, G) for load in sim.loads)
     lattice = sim.lattice.scaled(L)
-    return Simulation(model, lattice, loads, sim.dt / T0, track_energy=sim.track_energy)
+    V = sim.frame_velocity
+    return Simulation(
+        model,
+        lattice,
+        loads,
+        sim.dt / T0,
+        track_energy=sim.track_energy,
+        frame_velocity=None if V is None else V * T0 / L,
+    )
 
 
 def to_nondimensional(sim: Simulation, scales: Scales) -> Simulation:

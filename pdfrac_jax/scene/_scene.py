@@ -196,12 +196,11 @@ class Scene(Spec):
             )
 
     def _initial_fields(self, points: np.ndarray):
-        """(u0, v0) arrays [d, *grid] from [initial] (None where not given)."""
-        dim = points.shape[-1]
+        """(u0, v0) arrays [d, *grid] from [initial] (None where not given), v0 relative
+        to the frame moving with initial.velocity."""
         u0 = v0 = None
-        if self.initial.velocity is not None:
-            vel = np.asarray(self.initial.velocity, dtype=np.float64)
-            v0 = np.broadcast_to(vel, points.shape).transpose((dim,) + tuple(range(dim)))
+        # A uniform initial velocity is the frame's (Simulation.frame_velocity): the state's
+        # velocity relative to it starts at zero.
         if self.initial.displacement_gradient is not None:
             G = np.asarray(self.initial.displacement_gradient, dtype=np.float64)
             u0 = np.moveaxis(points @ G.T, -1, 0)
@@ -253,7 +252,20 @@ class Scene(Spec):
             for c in range(lattice.dim):
                 field[c][inside] = spec.force[c]
             loads.append(BodyForce(jnp.asarray(field, dtype), spec.build_time_function()))
-        sim = Simulation(model, lattice, tuple(loads), jnp.asarray(dt, dtype))
+        # The energy sums stay in the step whether or not energies are saved: measured,
+        # the step without them is slower (XLA fuses the smaller program worse: float32
+        # 3.25 vs 2.88 ms, float64 8.1 vs 5.8 ms on the paper grid), and the energy check,
+        # the one guard against an unstable dt whose growth saturates without a NaN,
+        # needs them. A uniform initial velocity becomes the frame the state moves with
+        # (its strains then keep their digits however far the body travels; Simulation).
+        velocity = self.initial.velocity
+        sim = Simulation(
+            model,
+            lattice,
+            tuple(loads),
+            jnp.asarray(dt, dtype),
+            frame_velocity=None if velocity is None else jnp.asarray(velocity, dtype),
+        )
         # Every real parameter in the scene's precision: the laws and time functions keep
         # their scalars weakly typed, which under 64-bit JAX made them float64 in a
         # float32 run (a vmapped sweep then rounded t / duration differently).
