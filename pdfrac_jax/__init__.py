@@ -3,7 +3,8 @@
 The top level holds what a research script uses: scenes and their build into a Setup,
 `solve`, the stepper, and the components of the model. Public subpackages go deeper:
 `pdfrac_jax.scene` (the TOML schema), `pdfrac_jax.physics` (the discrete operators),
-`pdfrac_jax.calibrate`, `pdfrac_jax.analysis`, `pdfrac_jax.nondim`, `pdfrac_jax.bench`.
+`pdfrac_jax.calibrate`, `pdfrac_jax.analysis`, `pdfrac_jax.nondim`, `pdfrac_jax.bench`,
+`pdfrac_jax.study` (what accuracy costs).
 """
 
 from . import analysis as analysis
@@ -11,6 +12,7 @@ from . import calibrate as calibrate
 from . import nondim as nondim
 from . import physics as physics
 from . import scene as scene
+from . import study as study
 from ._degradation import AbstractDegradation as AbstractDegradation
 from ._degradation import InstantBreak as InstantBreak
 from ._degradation import MaxStrainDegradation as MaxStrainDegradation

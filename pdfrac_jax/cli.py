@@ -32,6 +32,10 @@ def _cmd_run(args) -> int:
         output = args.output or "pdfrac_out.h5"
         check_output(output, overwrite=args.overwrite)  # before any build or compile
         scene = _enable_precision(args.scene)
+        if args.preset:
+            from .scene import apply_preset
+
+            scene = apply_preset(scene, args.preset)
     what = scene.title or args.scene or "default scene"
     verb = "resuming" if args.resume else "run"
     print(f"pdfrac {verb}: {what} -> {output}", file=sys.stderr)
@@ -174,6 +178,16 @@ def _cmd_bench(args) -> int:
     return 0
 
 
+def _cmd_study(args) -> int:
+    from .study import accuracy_study
+
+    jax.config.update("jax_enable_x64", True)  # the symbol's wave errors in float64
+    out = args.output or "pdfrac_study"
+    accuracy_study(quick=args.quick, out_dir=out)
+    print(f"table: {out}/accuracy.csv, plot: {out}/accuracy.png", file=sys.stderr)
+    return 0
+
+
 def _cmd_figures(args) -> int:
     from .analysis import summary_lines, write_figures
 
@@ -230,6 +244,11 @@ def main(argv=None) -> int:
         type=int,
         metavar="N",
         help="split the grid along x over N devices (shard_map with a halo exchange)",
+    )
+    p.add_argument(
+        "--preset",
+        choices=["fast", "default", "accurate"],
+        help="speed/accuracy preset: grid spacing x2 / x1 / x0.5 (README, What accuracy costs)",
     )
     p.add_argument(
         "--compile-cache",
@@ -294,6 +313,11 @@ def main(argv=None) -> int:
         help="instead: the default scene end to end, cold (--repeats runs of each variant)",
     )
     p.set_defaults(func=_cmd_bench)
+    p = sub.add_parser("study", help="studies of the solver: what accuracy costs")
+    p.add_argument("what", choices=["accuracy"], help="the study to run")
+    p.add_argument("--quick", action="store_true", help="two variants (~2 min) instead of all")
+    p.add_argument("-o", "--output", help="folder for the runs, table and plot (pdfrac_study)")
+    p.set_defaults(func=_cmd_study)
     p = sub.add_parser("figures", help="the seed's section-9 figures and crack read-outs (PNG)")
     p.add_argument("run", help="HDF5 file written by `pdfrac run`")
     p.add_argument("-o", "--output", help="folder for the PNGs (default RUN_figures/)")

@@ -8,6 +8,8 @@ from ._builtin import BUILTIN_SCENES as BUILTIN_SCENES
 from ._builtin import DEFAULT_SCENE as DEFAULT_SCENE
 from ._builtin import builtin_scene_text as builtin_scene_text
 from ._builtin import load_scene as load_scene
+from ._presets import PRESETS as PRESETS
+from ._presets import apply_preset as apply_preset
 from ._registry import DEGRADATIONS as DEGRADATIONS
 from ._registry import INFLUENCES as INFLUENCES
 from ._registry import POTENTIALS as POTENTIALS

@@ -18,6 +18,7 @@ from .._loads import BodyForce
 from .._model import Model
 from .._stability import stable_time_step
 from .._stepper import Simulation, initial_state
+from ._presets import PRESETS, apply_preset
 from ._schedule import OutputSpec
 from ._schema import Spec, check_choice
 from ._size import check_size
@@ -63,9 +64,12 @@ class Scene(Spec):
     output: OutputSpec = OutputSpec()
     precision: str = "float32"
     title: str = ""
+    preset: str = ""
 
     def validate(self):
         check_choice("precision", self.precision, ("float32", "float64"))
+        if self.preset:
+            check_choice("preset", self.preset, tuple(PRESETS))
         shape = self.body.build()
         require(
             shape.dimension == 2,
@@ -225,6 +229,8 @@ class Scene(Spec):
         Raises:
             SceneError: float64 without 64-bit JAX, or dt above the stability limit.
         """
+        if self.preset:  # the Setup keeps the scene as run, the preset applied
+            return apply_preset(self, self.preset).build()
         dtype = self.dtype
         check_size(self, dtype)  # before allocating or compiling anything
         lattice = build_lattice(
