@@ -10,6 +10,7 @@ frame with energies falls in between. Costs are measured on the scene's own grid
 
 import time
 
+import equinox as eqx
 import jax
 import numpy as np
 
@@ -44,16 +45,9 @@ def _ms_per_call(program, repeats: int) -> float:
 
 
 def _variant(sim: Simulation, *, degradation=None, track_energy: bool) -> Simulation:
-    model = (
-        sim.model
-        if degradation is None
-        else type(sim.model)(
-            potential=sim.model.potential,
-            density=sim.model.density,
-            influence=sim.model.influence,
-            degradation=degradation,
-        )
-    )
+    model = sim.model
+    if degradation is not None:
+        model = eqx.tree_at(lambda m: m.degradation, model, degradation)
     return Simulation(
         model,
         sim.lattice,

@@ -7,8 +7,6 @@ reader, and the figures. Adding an output field is one `OutputField` row here.
 from collections.abc import Callable
 from typing import NamedTuple
 
-import jax.numpy as jnp
-
 from ._model import node_damage, strain_concentration, strain_energy_density
 
 
@@ -29,22 +27,19 @@ class OutputField(NamedTuple):
     compute: Callable
 
 
-def _lab(sim, field, time, velocity):
-    """A relative field in the lab frame, on the material only (zero elsewhere)."""
-    if sim.frame_velocity is None:
-        return field
-    lab = sim.absolute(field, time, velocity=velocity)
-    return jnp.where(sim.lattice.material, lab, 0.0)
-
-
 FIELDS: dict[str, OutputField] = {
     f.name: f
     for f in (
         OutputField(
-            "u", "m", True, False, "displacement", lambda sim, s: _lab(sim, s.u, s.time, False)
+            "u", "m", True, False, "displacement", lambda sim, s: sim.absolute(s.u, s.time)
         ),
         OutputField(
-            "v", "m/s", True, False, "velocity", lambda sim, s: _lab(sim, s.v, s.time, True)
+            "v",
+            "m/s",
+            True,
+            False,
+            "velocity",
+            lambda sim, s: sim.absolute(s.v, s.time, velocity=True),
         ),
         OutputField(
             "damage",

@@ -45,12 +45,14 @@ class Simulation(eqx.Module):
     frame_velocity: Float[Array, " dim"] | None = eqx.field(default=None, kw_only=True)
 
     def absolute(self, field: Float[Array, "dim *grid"], time, *, velocity: bool = False):
-        """u (or v, velocity=True) in the lab frame from the State's relative field."""
+        """u (or v, velocity=True) in the lab frame from the State's relative field: the
+        frame's shift added on the material (zero elsewhere, as in the State)."""
         V = self.frame_velocity
         if V is None:
             return field
         shift = V if velocity else V * time
-        return field + shift.reshape((-1,) + (1,) * (field.ndim - 1)).astype(field.dtype)
+        lab = field + shift.reshape((-1,) + (1,) * (field.ndim - 1)).astype(field.dtype)
+        return jnp.where(self.lattice.material, lab, 0.0)
 
 
 def step(sim: Simulation, state: State) -> State:
@@ -109,7 +111,7 @@ def step(sim: Simulation, state: State) -> State:
     if sim.track_energy:
         b_old = body_force(sim.loads, state.time, u)
         # The lab-frame displacement increment (the frame's share adds V dt).
-        du_lab = du if sim.frame_velocity is None else sim.absolute(du, dt)
+        du_lab = sim.absolute(du, dt)
         power = 0.5 * (b_old + b_new) * du_lab
         # Components added one by one: jnp.sum(axis=0) becomes a YNNPACK reduction on
         # CPU that took 1.8 ms/step on the paper grid; this stays in a loop fusion.
@@ -225,8 +227,6 @@ def first_nonfinite_step(sim: Simulation, state: State, n_steps: int) -> Int[Arr
 def kinetic_energy(sim: Simulation, state: State) -> Float[Array, ""]:
     """K = sum_x rho |v|^2 / 2 V (v in the lab frame)."""
     v = sim.absolute(state.v, state.time, velocity=True)
-    if sim.frame_velocity is not None:
-        v = jnp.where(sim.lattice.material, v, 0.0)
     return 0.5 * sim.model.density * sim.lattice.node_volume() * jnp.sum(v**2)
 
 

@@ -4,6 +4,7 @@ the batch's placement on a "members" device mesh."""
 
 import equinox as eqx
 import jax
+import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from .._driver._checks import balance
@@ -60,10 +61,19 @@ def member_mesh(devices) -> Mesh | None:
     return make_mesh(devices, "members")
 
 
+def _repeat_last(x, pad: int):
+    x = np.asarray(x)
+    return np.concatenate([x] + [x[-1:]] * pad)
+
+
 def _place(mesh, varied, shared, states):
-    """Member axes split over the mesh, shared leaves replicated."""
+    """Member axes split over the mesh, shared leaves replicated; a batch that does not
+    split evenly is padded with copies of its last member (the caller drops them)."""
     if mesh is None:
         return varied, shared, states
+    pad = -jax.tree_util.tree_leaves(states)[0].shape[0] % mesh.devices.size
+    if pad:
+        varied, states = (jax.tree.map(lambda x: _repeat_last(x, pad), t) for t in (varied, states))
     split = NamedSharding(mesh, PartitionSpec("members"))
     whole = NamedSharding(mesh, PartitionSpec())
     put = lambda tree, s: jax.tree.map(lambda x: jax.device_put(x, s), tree)  # noqa: E731

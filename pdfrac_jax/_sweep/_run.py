@@ -1,11 +1,12 @@
 """Running a sweep: every member of a batch advanced by one `vmap`ped, jit-compiled scan."""
 
+import contextlib
 import time as _time
 
 import jax
 import numpy as np
 
-from .._driver._checks import ENERGY_CHECK_FROM
+from .._driver._checks import ENERGY_CHECK_FROM, balance
 from .._driver._frames import _frame
 from .._driver._loop import _chunk_ends
 from .._fields import ENERGY_NAMES
@@ -86,10 +87,10 @@ def solve_sweep(
             overwrite=overwrite,
         )
     run.n_batch = n_batches(sweep.n_members, batch_size)
-    with run.writer or _Null():
+    with run.writer or contextlib.nullcontext():
         for b in range(run.n_batch):
             start = b * batch_size
-            run.run_batch(b, slice(start, min(sweep.n_members, start + batch_size)), mesh, n_dev)
+            run.run_batch(b, slice(start, min(sweep.n_members, start + batch_size)), mesh)
         run.wall = _time.perf_counter() - run.t_start
         summary, units = summarize(
             sweep,
@@ -158,19 +159,15 @@ class _SweepRun:
         self.t_start = _time.perf_counter()
         self.wall = 0.0
 
-    def run_batch(self, b: int, members: slice, mesh, n_dev: int) -> None:
+    def run_batch(self, b: int, members: slice, mesh) -> None:
         """Members `members` through the chunks, pipelined: each chunk is queued before
         the previous one's frame is fetched and written."""
         sweep, saveat = self.sweep, self.saveat
         size = members.stop - members.start
         self.batches.append((members.start, members.stop))
         varied, states = sweep.batch(members.start, members.stop)
-        pad = (-size) % n_dev  # a short last batch is padded to split evenly
-        if pad:
-            varied, states = (
-                jax.tree.map(lambda x: _repeat_last(x, pad), t) for t in (varied, states)
-            )
         varied, shared, states = _place(mesh, varied, sweep.shared, states)
+        placed = jax.tree_util.tree_leaves(states)[0].shape[0]  # with padding for the mesh
         batch = _Batch(b, members, size, varied, shared)
         if self.save_steps and self.save_steps[0] == 0:
             first = batch_frame(varied, shared, states, saveat.fields_at(0), saveat.energies)
@@ -180,19 +177,24 @@ class _SweepRun:
             chunk = target - current
             t0 = _time.perf_counter()
             start, states = states, batch_advance(varied, shared, states, chunk)
-            is_new = (chunk, size + pad) not in self.compiled
+            is_new = (chunk, placed) not in self.compiled
             if is_new:  # the call returned after compiling
                 self.clock["compile"] += _time.perf_counter() - t0
-                self.compiled.add((chunk, size + pad))
+                self.compiled.add((chunk, placed))
             frame = None
             if target in self.frame_index:
                 frame = batch_frame(
                     varied, shared, states, saveat.fields_at(target), saveat.energies
                 )
+            # A frame with energies serves the energy check (as in a single run's loop);
+            # otherwise the balance alone every check_every steps.
+            frame_checks = frame is not None and saveat.energies
             check = None
             due = target - last_check >= sweep.template.check_every or target == self.n_steps
-            if self.check_energy and (due or frame is not None):
-                check, last_check = batch_balance(varied, shared, states), target
+            if self.check_energy and due and not frame_checks:
+                check = batch_balance(varied, shared, states)
+            if check is not None or frame_checks:
+                last_check = target
             job = dict(
                 start=start,
                 state=states,
@@ -225,10 +227,15 @@ class _SweepRun:
             exact = batch_first_nonfinite(batch.varied, batch.shared, job["start"], job["chunk"])
             batch.nonfinite = np.where(new, np.asarray(exact)[:size], batch.nonfinite)
         target = job["target"]
+        totals = None
         if job["frame"] is not None:
-            self._keep(batch, job["frame"], target)
+            frame = self._keep(batch, job["frame"], target)
+            if "energies" in frame:
+                totals = balance(frame["energies"])
         if job["check"] is not None:
-            residual, scale = (np.asarray(x)[:size] for x in job["check"])
+            totals = (np.asarray(x)[:size] for x in job["check"])
+        if self.check_energy and totals is not None:
+            residual, scale = totals
             fresh = (batch.broken < 0) & (batch.nonfinite < 0) & (batch.energy_inf < 0)
             infinite = ~(np.isfinite(residual) & np.isfinite(scale))
             batch.energy_inf[fresh & infinite] = target
@@ -238,7 +245,8 @@ class _SweepRun:
         if self.report is not None:
             self.report(batch.index, self.n_batch, batch.members, target)
 
-    def _keep(self, batch, frame, target) -> None:
+    def _keep(self, batch, frame, target) -> dict:
+        """A batch's frame on the host: written, kept, and returned."""
         frame = jax.tree.map(lambda x: np.asarray(x)[: batch.size], jax.device_get(frame))
         names = {
             name: self.field_index[name][target]
@@ -254,6 +262,7 @@ class _SweepRun:
         for name, k in names.items():
             if name in self.fields:
                 self.fields[name][members, k] = frame[name]
+        return frame
 
     def _close_batch(self, batch) -> None:
         dt, tol = self.dt, self.sweep.template.energy_tolerance
@@ -329,18 +338,5 @@ class _Batch:
         self.broken = np.full(size, -1, np.int64)
 
 
-def _repeat_last(x, pad: int):
-    x = np.asarray(x)
-    return np.concatenate([x] + [x[-1:]] * pad)
-
-
 def _finite(status) -> list[bool]:
     return [not s.startswith("non-finite") for s in status]
-
-
-class _Null:
-    def __enter__(self):
-        return None
-
-    def __exit__(self, *exc):
-        return False

@@ -1,10 +1,9 @@
 """`pdfrac bench --scale`: time and peak memory per step as the grid grows, and the grid
 split over 2 (host-platform) devices by shard_map against XLA's own partitioner."""
 
-import json
 import os
-import subprocess
-import sys
+
+from .._child import run_child
 
 # One child per row: its peak RSS is the row's, and its device count is set before JAX starts.
 _CHILD = r"""
@@ -28,7 +27,7 @@ for _ in range(3):
     t0 = time.perf_counter()
     state = jax.block_until_ready(run(state))
     times.append((time.perf_counter() - t0) / steps)
-print("ROW " + json.dumps(dict(
+print("RESULT " + json.dumps(dict(
     ms=1e3 * float(np.median(times)), u_sum=float(np.asarray(state.u, np.float64).sum()),
     state_bytes=sum(x.nbytes for x in jax.tree_util.tree_leaves(state)),
     peak_rss=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)))
@@ -42,12 +41,9 @@ def _row(nx, ny, devices=1, mode="single", steps=10):
     env = dict(os.environ)
     if devices > 1:
         env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={devices}"
-    args = [sys.executable, "-c", _CHILD, str(nx), str(ny), str(devices), mode, str(steps)]
-    out = subprocess.run(args, capture_output=True, text=True, env=env)
-    line = [x for x in out.stdout.splitlines() if x.startswith("ROW ")]
-    if not line:
-        raise RuntimeError(f"bench --scale child {nx}x{ny} failed: {out.stderr[-800:]}")
-    return json.loads(line[0][4:])
+    return run_child(
+        _CHILD, (nx, ny, devices, mode, steps), what=f"bench --scale {nx}x{ny}", env=env
+    )
 
 
 def bench_scale(grids=SCALE_GRIDS, split_grids=SPLIT_GRIDS, stream=None) -> list[dict]:

@@ -7,14 +7,14 @@ h = 2 mm with dt at half the limit in float64).
 """
 
 import dataclasses
-import json
 import math
 import os
-import subprocess
 import sys
 import tempfile
 
 import numpy as np
+
+from .._child import run_child
 
 _CHILD = r"""
 import json, resource, sys, warnings
@@ -27,7 +27,7 @@ warnings.simplefilter("ignore")  # inexact save times: frames at the nearest ste
 import pdfrac_jax as pf
 setup = scene.build()
 sol = pf.solve(setup, output=sys.argv[2])
-print("STUDY " + json.dumps(dict(
+print("RESULT " + json.dumps(dict(
     wall_s=sol.wall_time, compile_s=sol.compile_time, ms_per_step=sol.ms_per_step,
     n_steps=setup.n_steps, dt=setup.dt, dt_limit=setup.dt_limit,
     nodes=int(setup.simulation.lattice.n_nodes),
@@ -112,13 +112,7 @@ def _run(variant: Variant, force: float, folder: str) -> dict:
     h5 = os.path.join(folder, name + ".h5")
     with open(toml_path, "w") as f:
         f.write(variant.scene(force).to_toml())
-    out = subprocess.run(
-        [sys.executable, "-c", _CHILD, toml_path, h5], capture_output=True, text=True
-    )
-    line = [x for x in out.stdout.splitlines() if x.startswith("STUDY ")]
-    if not line:
-        raise RuntimeError(f"study run {name} failed: {out.stderr[-1500:]}")
-    cost = json.loads(line[0][6:])
+    cost = run_child(_CHILD, (toml_path, h5), what=f"study run {name}")
     return dict(cost=cost, readout=_readout(h5))
 
 
