@@ -13,6 +13,7 @@ from . import nondim as nondim
 from . import physics as physics
 from . import scene as scene
 from . import study as study
+from ._conditions import PrescribedMotion as PrescribedMotion
 from ._degradation import AbstractDegradation as AbstractDegradation
 from ._degradation import InstantBreak as InstantBreak
 from ._degradation import MaxStrainDegradation as MaxStrainDegradation
@@ -41,6 +42,7 @@ from ._influence import ConstantInfluence as ConstantInfluence
 from ._influence import LinearInfluence as LinearInfluence
 from ._influence import PolynomialInfluence as PolynomialInfluence
 from ._influence import PowerInfluence as PowerInfluence
+from ._initial import initial_state as initial_state
 from ._jobs import describe as describe
 from ._jobs import run_scene as run_scene
 from ._lattice import Lattice as Lattice
@@ -57,6 +59,7 @@ from ._observe import CrackExtent as CrackExtent
 from ._observe import DamageIntegral as DamageIntegral
 from ._observe import Energy as Energy
 from ._observe import Probe as Probe
+from ._observe import Reaction as Reaction
 from ._observe import observe as observe
 from ._potential import AbstractPotential as AbstractPotential
 from ._potential import ConvexConcavePotential as ConvexConcavePotential
@@ -67,7 +70,6 @@ from ._state import State as State
 from ._stepper import Simulation as Simulation
 from ._stepper import advance as advance
 from ._stepper import energies as energies
-from ._stepper import initial_state as initial_state
 from ._stepper import step as step
 from ._sweep import Sweep as Sweep
 from ._sweep import SweepData as SweepData

@@ -8,6 +8,7 @@ fields saved at that step; the energy check runs every `check_every` steps when 
 frame with energies falls in between. Costs are measured on the scene's own grid.
 """
 
+import dataclasses
 import time
 
 import equinox as eqx
@@ -18,7 +19,8 @@ from ._degradation import NoDegradation
 from ._driver import Setup
 from ._driver._checks import energy_check
 from ._driver._frames import _frame_program
-from ._stepper import Simulation, advance, initial_state
+from ._initial import initial_state
+from ._stepper import Simulation, advance
 
 
 def _ms_per_step(variants: list, steps: int, repeats: int) -> list[float]:
@@ -48,14 +50,7 @@ def _variant(sim: Simulation, *, degradation=None, track_energy: bool) -> Simula
     model = sim.model
     if degradation is not None:
         model = eqx.tree_at(lambda m: m.degradation, model, degradation)
-    return Simulation(
-        model,
-        sim.lattice,
-        sim.loads,
-        sim.dt,
-        track_energy=track_energy,
-        frame_velocity=sim.frame_velocity,
-    )
+    return dataclasses.replace(sim, model=model, track_energy=track_energy)
 
 
 def run_pieces(setup: Setup, *, steps: int = 20, repeats: int = 7) -> list[dict]:
@@ -76,6 +71,10 @@ def run_pieces(setup: Setup, *, steps: int = 20, repeats: int = 7) -> list[dict]
     variants = [(elastic, initial_state(elastic)), (_variant(sim, track_energy=False), setup.state)]
     if sim.track_energy:
         variants.append((sim, setup.state))
+    conditions = bool(sim.motions) or sim.no_fail is not None
+    if conditions:  # the same step without the conditions, timed in the same alternation
+        bare = dataclasses.replace(sim, motions=(), no_fail=None)
+        variants.append((bare, setup.state))
     ms = _ms_per_step(variants, steps, repeats)
     rows.append(
         dict(piece="force + Verlet", what="elastic bond forces, velocity Verlet", ms=ms[0], calls=n)
@@ -105,6 +104,17 @@ def run_pieces(setup: Setup, *, steps: int = 20, repeats: int = 7) -> list[dict]
                 what="not compiled (no energies saved)",
                 ms=0.0,
                 calls=0,
+            )
+        )
+    if conditions:
+        parts = [f"{len(sim.motions)} prescribed motion(s)"] if sim.motions else []
+        parts += ["no-fail bonds"] if sim.no_fail is not None else []
+        rows.append(
+            dict(
+                piece="conditions",
+                what=", ".join(parts) + " (the step with them minus without)",
+                ms=ms[-2 if sim.track_energy else 1] - ms[-1],
+                calls=n,
             )
         )
     saveat = setup.saveat

@@ -53,7 +53,8 @@ def describe(scene: Scene | Setup, *, timing_steps: int = 20) -> dict:
         horizon_ratio, kernel_max (1/m^3), state_bytes, static_bytes, bytes_per_node,
         dt, dt_limit (s), n_steps; for a Scene the estimates made before building
         (estimated_peak_bytes of `pdfrac run`, estimated_compile_s of its step); with
-        timing: compile_s, ms_per_step, estimated_run_s, and pieces: what the step
+        timing: compile_s, ms_per_step, estimated_run_s; conditions: one line per
+        prescribed motion, traction and no-fail region; and pieces: what the step
         program contains and what each piece of the run costs (`_cost.run_pieces`).
     """
     estimate = estimate_size(scene) if isinstance(scene, Scene) else None
@@ -76,6 +77,7 @@ def describe(scene: Scene | Setup, *, timing_steps: int = 20) -> dict:
         dt=setup.dt,
         dt_limit=setup.dt_limit,
         n_steps=setup.n_steps,
+        conditions=condition_lines(setup),
     )
     if estimate is not None:
         out["estimated_peak_bytes"] = estimate["peak_bytes"]
@@ -91,3 +93,29 @@ def describe(scene: Scene | Setup, *, timing_steps: int = 20) -> dict:
         out["estimated_run_s"] = per_step * setup.n_steps + out["compile_s"]
         out["pieces"] = run_pieces(setup, steps=timing_steps)
     return out
+
+
+def condition_lines(setup: Setup) -> list[str]:
+    """What the scene holds, pushes and protects, one line each (for `pdfrac info`)."""
+    from ._conditions import AXES
+
+    sim, scene = setup.simulation, setup.scene
+    lines = []
+    for m in sim.motions:
+        axes = "".join(AXES[c] for c in m.components)
+        values = np.asarray(m.values)[:, np.asarray(m.mask)]
+        unit = "m" if m.kind == "displacement" else "m/s"
+        span = ", ".join(f"{v.min():.4g}..{v.max():.4g}" for v in values)
+        release = float(m.release)
+        lines.append(
+            f"motion {m.name!r}: {m.kind} of {axes} on {int(np.sum(np.asarray(m.mask)))} "
+            f"nodes, value {span} {unit} x {type(m.time_function).__name__}"
+            + (f", released at {release:.4g} s" if np.isfinite(release) else "")
+        )
+    for i, spec in enumerate(scene.traction if scene is not None else ()):
+        lines.append(f"traction[{i}]: {list(spec.traction)} N/m^2 on the boundary in its region")
+    if sim.no_fail is not None:
+        lines.append(f"no-fail: {int(np.sum(np.asarray(sim.no_fail)))} nodes (bonds never degrade)")
+    if scene is not None and scene.initial.parts:
+        lines.append(f"initial parts: {len(scene.initial.parts)} region(s) with own velocity")
+    return lines

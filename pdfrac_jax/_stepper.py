@@ -1,18 +1,25 @@
 """Velocity-Verlet time stepping of the bond-pair state, advanced by `lax.scan` under `jit`."""
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
-import numpy as np
 from jax import lax
-from jaxtyping import Array, Float, Int
+from jaxtyping import Array, Bool, Float, Int
 
+from ._conditions import (
+    PrescribedMotion,
+    hold_bonds,
+    hold_half_step,
+    hold_positions,
+    hold_velocities,
+    protected_bonds,
+    reaction_work,
+)
+from ._errors import SceneError
 from ._jit import dispatch_jit
 from ._lattice import Lattice
 from ._loads import BodyForce, body_force
 from ._model import (
     Model,
-    bond_gamma,
     bond_r,
     elastic_energy,
     force_density,
@@ -35,6 +42,11 @@ class Simulation(eqx.Module):
     absolute one, but keeps the digits of the strains when the body travels far (a
     float32 u of 1 m resolves 6e-8 m). Energies, external work and the saved u and v
     are the absolute ones.
+
+    motions: prescribed displacements and velocities of regions (`PrescribedMotion`;
+    where they enter the step: `pdfrac_jax._conditions._motion`), their work part of
+    the external work; no_fail: nodes [*grid] whose bonds never degrade (no-fail
+    regions), or None. A scene without them compiles the step it always had.
     """
 
     model: Model
@@ -43,6 +55,16 @@ class Simulation(eqx.Module):
     dt: Float[Array, ""]
     track_energy: bool = eqx.field(static=True, default=True, kw_only=True)
     frame_velocity: Float[Array, " dim"] | None = eqx.field(default=None, kw_only=True)
+    motions: tuple[PrescribedMotion, ...] = eqx.field(default=(), kw_only=True)
+    no_fail: Bool[Array, "*grid"] | None = eqx.field(default=None, kw_only=True)
+
+    def __check_init__(self):
+        if self.motions and self.frame_velocity is not None:
+            raise SceneError(
+                "initial.velocity (a uniform velocity: the frame the state moves in) cannot "
+                "be combined with prescribed motion; give the moving part its velocity with "
+                "[[initial.parts]] or a velocity condition instead."
+            )
 
     def absolute(self, field: Float[Array, "dim *grid"], time, *, velocity: bool = False):
         """u (or v, velocity=True) in the lab frame from the State's relative field: the
@@ -64,6 +86,9 @@ def step(sim: Simulation, state: State) -> State:
     External work: V sum (b(t) + b(t + dt))/2 . (u' - u), exact for piecewise-constant b.
     Both are added per node into the state's pending arrays (`advance` folds them into the
     totals); the step itself reduces nothing and does not check finiteness (`fold` does).
+    Prescribed motion overrides v_half (before u moves), u' and v' on its dofs, and adds
+    its work to the external work (the order and the work: `_conditions._motion`);
+    unbreakable bonds keep their state through the law's update.
     """
     model, lattice, dt = sim.model, sim.lattice, sim.dt
     law = model.degradation
@@ -71,13 +96,20 @@ def step(sim: Simulation, state: State) -> State:
     n_off = len(lattice.offsets)
 
     v_half = state.v + 0.5 * dt * state.a
+    if sim.motions:
+        v_half = hold_half_step(sim.motions, state.u, v_half, state.time, dt)
     du = dt * v_half
     u = state.u + du
+    if sim.motions:
+        u = hold_positions(sim.motions, u, state.time, dt)
     # Bonds on the extended domain (grid + halo, no bonds in the halo): the force then
     # reads reverse bonds by slicing instead of padding each bond array (-23% per step).
     r = bond_r(lattice, u, extended=True)
     intact_ext = lattice.pad(state.intact, fill=False)
     history_ext = None if state.history is None else lattice.pad(state.history)
+    protected = None
+    if sim.no_fail is not None:
+        protected = protected_bonds(lattice, sim.no_fail, extended=True)
     intact_k, history_k, gamma_new, slopes = [], [], [], []
     # Energy released by degradation, per node (each half bond at its first node): the
     # step reduces nothing; `advance` sums the pending arrays once per call (a reduction
@@ -87,6 +119,8 @@ def step(sim: Simulation, state: State) -> State:
     for k in range(n_off):
         hist_old = None if history_ext is None else history_ext[k]
         ok, hist = law.update(intact_ext[k], hist_old, r[k], r_c, dt)
+        if protected is not None:
+            ok, hist = hold_bonds(protected[k], intact_ext[k], hist_old, ok, hist)
         gam = law.gamma(ok, hist, r_c).astype(u.dtype)
         if sim.track_energy:
             energy, slope = model.potential.g_and_dg(r[k])
@@ -105,6 +139,8 @@ def step(sim: Simulation, state: State) -> State:
     a = (force_density(model, lattice, r, gamma_new, slopes) + b_new) * (1.0 / model.density)
     a = jnp.where(lattice.material, a, 0.0)
     v = v_half + 0.5 * dt * a
+    if sim.motions:
+        v = hold_velocities(sim.motions, v, v_half, state.time, dt)
 
     pending_work = state.pending_external_work
     pending_damage = state.pending_damage_energy
@@ -116,6 +152,18 @@ def step(sim: Simulation, state: State) -> State:
         # Components added one by one: jnp.sum(axis=0) becomes a YNNPACK reduction on
         # CPU that took 1.8 ms/step on the paper grid; this stays in a loop fusion.
         work = lattice.node_volume() * sum(power[c] for c in range(lattice.dim))
+        if sim.motions:
+            work = work + reaction_work(
+                sim.motions,
+                model.density,
+                lattice.node_volume(),
+                state.v,
+                v,
+                state.a,
+                a,
+                u - state.u,
+                state.time,
+            )
         pending_work = pending_work + work
         pending_damage = pending_damage + released
     return eqx.tree_at(
@@ -248,90 +296,6 @@ def energies(sim: Simulation, state: State) -> dict[str, Float[Array, ""]]:
         external_work=W,
         residual=K + E + D - W - state.reference_energy,
     )
-
-
-def _initial_field(x, shape, dtype):
-    # Host input stays on the host (NumPy converts it): an eager jnp op would compile a
-    # program of its own. JAX arrays and tracers (initial_state under vmap) stay in JAX.
-    if x is None:
-        return np.zeros(shape, dtype)
-    if isinstance(x, jax.Array):
-        return jnp.asarray(x, dtype)
-    return np.asarray(x, dtype)
-
-
-def initial_state(
-    sim: Simulation,
-    displacement: Float[Array, "dim *grid"] | None = None,
-    velocity: Float[Array, "dim *grid"] | None = None,
-) -> State:
-    """The state at t = 0: pre-crack bonds removed, the acceleration from the forces.
-
-    Arguments:
-        sim: the Simulation.
-        displacement: u0 (m), [d, *grid] (default zero).
-        velocity: v0 (m/s), [d, *grid] (default zero).
-
-    Returns:
-        The State. Bonds already past the degradation threshold at t = 0 are failed by
-        the law's first update, and their energy is excluded from the reference energy
-        (they never held it).
-
-    Raises:
-        ValueError: u0 or v0 of the wrong shape.
-    """
-    lattice = sim.lattice
-    dtype = lattice.spacing.dtype
-    shape = (lattice.dim,) + lattice.shape
-    u, v = (_initial_field(x, shape, dtype) for x in (displacement, velocity))
-    if u.shape != shape or v.shape != shape:
-        raise ValueError(
-            f"initial displacement/velocity must have shape {shape} (components first), "
-            f"got {u.shape} and {v.shape}."
-        )
-    return _initial_state(sim, u, v)
-
-
-@dispatch_jit(light=True)
-def _initial_state(sim: Simulation, u, v) -> State:
-    lattice, model = sim.lattice, sim.model
-    dtype = lattice.spacing.dtype
-    mask = lattice.material
-    u = jnp.where(mask, u, 0.0)
-    v = jnp.where(mask, v, 0.0)
-    r = bond_r(lattice, u)
-    law = model.degradation
-    r_c = model.potential.critical_r
-    history0 = law.init_history(jnp.stack(r))
-    intact, history = [], []
-    for k in range(len(r)):
-        ok, hist = law.update(
-            lattice.intact0[k], None if history0 is None else history0[k], r[k], r_c, sim.dt
-        )
-        intact.append(ok)
-        history.append(hist)
-    intact = jnp.stack(intact)
-    history = None if history0 is None else jnp.stack(history)
-    gamma = bond_gamma(model, lattice, intact, history)
-    b0 = body_force(sim.loads, jnp.zeros((), dtype), u)
-    a = jnp.where(mask, (force_density(model, lattice, r, gamma) + b0) / model.density, 0.0)
-    state = State(
-        u=u,
-        v=v,
-        a=a,
-        intact=intact,
-        history=history,
-        time=jnp.zeros((), dtype),
-        step=jnp.zeros((), jnp.int32),
-        external_work=jnp.zeros((), dtype),
-        damage_energy=jnp.zeros((), dtype),
-        pending_external_work=jnp.zeros(lattice.shape, dtype),
-        pending_damage_energy=jnp.zeros(lattice.shape, dtype),
-        reference_energy=jnp.zeros((), dtype),
-        nonfinite_step=jnp.asarray(-1, jnp.int32),
-    )
-    e = energies(sim, state)
-    return eqx.tree_at(lambda s: s.reference_energy, state, e["kinetic"] + e["elastic"])
 
 
 def check_finite(state: State) -> State:

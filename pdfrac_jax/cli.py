@@ -94,6 +94,8 @@ def _cmd_info(args) -> int:
         f"{100 * info['dt'] / info['dt_limit']:.0f}%)"
     )
     print(f"steps:            {info['n_steps']}")
+    for line in info["conditions"]:
+        print(f"condition:        {line}")
     if "ms_per_step" in info:
         print(f"compile:          {info['compile_s']:.2f} s (20 steps)")
         print(f"time per step:    {info['ms_per_step']:.2f} ms")

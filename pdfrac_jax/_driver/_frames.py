@@ -1,5 +1,6 @@
 """One saved frame: the requested fields and energies of a state, computed under jit."""
 
+from .._conditions import reactions
 from .._fields import FIELDS
 from .._jit import dispatch_jit
 from .._model import failure_and_process_zone
@@ -15,6 +16,8 @@ def _frame(sim: Simulation, state: State, fields: tuple[str, ...], with_energies
             sim.model, sim.lattice, state.intact, state.history
         )
         out["energies"] = e
+        if sim.motions:  # the reactions are saved with the energies
+            out["reactions"] = reactions(sim, state)
     return out
 
 
@@ -31,7 +34,9 @@ def compute_frame(
         state: the State to read.
         fields: names from `pdfrac_jax.FIELDS` ("u", "v", "damage", "W", "Z").
         energies: also the energies (kinetic, elastic, damage, external_work, residual,
-            failure, process_zone; J/m in 2D) under the key "energies".
+            failure, process_zone; J/m in 2D) under the key "energies", and with
+            prescribed motion the conditions' reactions under "reactions" ({"force":
+            [n_motions, d] N/m in 2D, "displacement": [n_motions, d] m}).
 
     Returns:
         {name: array} in the solver's layout ([d, *grid] for vectors, [*grid] otherwise),

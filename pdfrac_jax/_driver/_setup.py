@@ -6,9 +6,10 @@ import equinox as eqx
 import numpy as np
 from jaxtyping import Array, Float
 
+from .._initial import initial_state
 from .._stability import stable_time_step
 from .._state import State
-from .._stepper import Simulation, initial_state
+from .._stepper import Simulation
 from ._saveat import SaveAt
 
 

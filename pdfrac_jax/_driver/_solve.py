@@ -8,7 +8,7 @@ from collections.abc import Callable
 import jax
 
 from .._errors import RunFileError
-from .._runfile import H5Writer
+from .._runfile import H5Writer, condition_layout
 from .._sharding import advance_sharded, check_grid_split, device_list, grid_mesh, place_on_grid
 from .._state import State
 from .._stepper import advance
@@ -174,4 +174,5 @@ def _create_writer(setup, output, state, saveat, n_steps, overwrite) -> H5Writer
         version=__version__,
         parameters=setup.parameters(),
         overwrite=overwrite,
+        conditions=condition_layout(sim),
     )

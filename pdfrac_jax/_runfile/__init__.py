@@ -6,12 +6,16 @@ Layout (2D arrays are stored row = y, column = x, so that ParaView and image too
 the plate the right way up; vectors carry their components last):
   /                       attrs: title, package, version, units, completed, status
   /scene                  TOML text of the scene
-  /grid/x, /grid/y        node coordinates (m); /grid/material (node mask)
+  /grid/x, /grid/y        node coordinates (m); /grid/material (node mask); /grid/no_fail
+                          (nodes of no-fail regions, when the scene has them)
   /parameters/*           dt, dt_limit, C_plus, critical_r, ... (scalars with units)
   /time                   [n_frames] (s)
   /fields/<name>/values   [n_saved, ny, nx(, 2)] with attrs units (damage gzip-compressed)
   /fields/<name>/time     [n_saved] (s): each field has its own save schedule
   /energies/<name>        [n_frames] (J/m: per unit thickness in 2D)
+  /reactions/force        [n_frames, n_motions, 2] (N/m): what each prescribed motion
+                          exerts on the body; attrs names, kinds, components
+  /reactions/displacement [n_frames, n_motions, 2] (m): the mean displacement of its nodes
   /frames/<name>/<k>      [1, ny, nx(, 2)]: frame k of the field, a virtual dataset (a view
                           of /fields/<name>/values[k], no copy) that the XDMF sidecar names
   /restart/               the full state at the last restart points (see `_restart`)
@@ -28,3 +32,4 @@ from ._reader import RunData as RunData
 from ._reader import read_run as read_run
 from ._reader import read_scene_toml as read_scene_toml
 from ._writer import H5Writer as H5Writer
+from ._writer import condition_layout as condition_layout

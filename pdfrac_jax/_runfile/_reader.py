@@ -15,7 +15,9 @@ class RunData:
     """A run file read back: node coordinates x, y (m), the scene's TOML text, the frame
     times (s), energies {name: [n_frames]} (J/m), per field its times and values in the
     solver's layout ([frame, (d,) nx, ny]), and whether the run completed (else `status`
-    says how it stopped)."""
+    says how it stopped). With prescribed motion, reactions {name: {"force": [n_frames,
+    d] (N/m), "displacement": [n_frames, d] (m), "kind", "components"}} at the frame
+    times; with no-fail regions their node mask no_fail [nx, ny]."""
 
     x: np.ndarray
     y: np.ndarray
@@ -26,6 +28,8 @@ class RunData:
     fields: dict
     completed: bool = True
     status: str = "completed"
+    reactions: dict = dataclasses.field(default_factory=dict)
+    no_fail: np.ndarray | None = None
 
 
 def read_run(path: str) -> RunData:
@@ -58,7 +62,37 @@ def read_run(path: str) -> RunData:
             fields=fields,
             completed=bool(f.attrs.get("completed", True)),
             status=str(f.attrs.get("status", "completed")),
+            reactions=_reactions(f, n_frames),
+            no_fail=f["grid/no_fail"][:].T.astype(bool) if "grid/no_fail" in f else None,
         )
+
+
+def _reactions(f: h5py.File, n_frames: int) -> dict:
+    if "reactions" not in f:
+        return {}
+    g = f["reactions"]
+    table = {key: g[key][:n_frames] for key in ("force", "displacement")}
+    table.update({a: [str(x) for x in g.attrs[a]] for a in ("names", "kinds", "components")})
+    return reactions_by_name(table)
+
+
+def reactions_by_name(table: dict, member: int | None = None) -> dict:
+    """{name: {force [n_frames, d], displacement, kind, components}} from the reaction
+    datasets (a sweep's with a member axis: take `member`)."""
+    if not table:
+        return {}
+    force, displacement = table["force"], table["displacement"]
+    if member is not None:
+        force, displacement = force[member], displacement[member]
+    return {
+        name: dict(
+            force=force[:, i],
+            displacement=displacement[:, i],
+            kind=table["kinds"][i],
+            components=table["components"][i],
+        )
+        for i, name in enumerate(table["names"])
+    }
 
 
 def read_scene_toml(path: str) -> str:

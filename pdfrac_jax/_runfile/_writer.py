@@ -8,6 +8,7 @@ import time
 import h5py
 import numpy as np
 
+from .._conditions import AXES
 from .._errors import RunFileError, RunInterrupted, SimulationError
 from .._fields import ENERGY_NAMES, ENERGY_UNITS, FIELDS
 from ._layout import Series, check_output, new_series, open_run_file, to_file_layout
@@ -32,6 +33,7 @@ class H5Writer:
         self.restart = RestartSlots(file)
         self._xdmf_written = -np.inf
         names = ["time"] + [f"energies/{k}" for k in file["energies"]]
+        names += [f"reactions/{k}" for k in file.get("reactions", {})]
         for field in file["fields"]:
             names += [f"fields/{field}/values", f"fields/{field}/time"]
         self.series = {name: Series(file[name]) for name in names}
@@ -50,14 +52,18 @@ class H5Writer:
         version: str,
         parameters: dict[str, tuple[float, str]],
         overwrite: bool = False,
+        conditions: dict | None = None,
     ) -> "H5Writer":
         """A new run file at `path` holding the layout, the parameters and a restart point
-        at the start `state`; built under a temporary name and renamed into place."""
+        at the start `state`; built under a temporary name and renamed into place.
+        conditions: {"motions": [(name, kind, held axes)], "no_fail": node mask or None}
+        (`condition_layout`), for the reactions' datasets and the no-fail mask."""
         if lattice.dim != 2:
             raise NotImplementedError("HDF5 output is written for 2D scenes only.")
 
         def build(f):
             cls._layout(f, lattice, frame_shapes, planned, scene_toml, title, version, parameters)
+            _condition_layout(f, conditions or {}, frame_shapes)
             RestartSlots.create(f, state, series=cls._series_names(planned))
             f.flush()
             writer = cls(path, f, lattice)
@@ -148,7 +154,7 @@ class H5Writer:
             if name.startswith("fields/"):
                 self.series[name.replace("/values", "/time")].truncate(n)
         for name, series in self.series.items():
-            if name.startswith("energies/"):
+            if name.startswith(("energies/", "reactions/")):
                 series.truncate(n_frames)
         self.file.flush()
 
@@ -159,6 +165,9 @@ class H5Writer:
             if name == "energies":
                 for key in ENERGY_NAMES:
                     series[f"energies/{key}"].append(value[key])
+            elif name == "reactions":
+                for key, rows in value.items():
+                    series[f"reactions/{key}"].append(rows)
             else:
                 series[f"fields/{name}/values"].append(to_file_layout(name, value))
                 series[f"fields/{name}/time"].append(t)
@@ -205,6 +214,41 @@ class H5Writer:
             else:
                 reason = f"failed: {type(exc).__name__}: {exc}"
             self.close(completed=False, status=reason.splitlines()[0][:500])
+
+
+REACTION_UNITS = {"force": "N/m", "displacement": "m"}  # 2D: force per unit thickness
+
+
+def condition_layout(sim) -> dict:
+    """What the run file records of a Simulation's conditions (see H5Writer.create)."""
+    no_fail = None if sim.no_fail is None else np.asarray(sim.no_fail)
+    return dict(
+        motions=[(m.name, m.kind, "".join(AXES[c] for c in m.components)) for m in sim.motions],
+        no_fail=no_fail,
+    )
+
+
+def _condition_layout(f, conditions: dict, frame_shapes: dict) -> None:
+    """/grid/no_fail (uint8 [ny, nx]) and /reactions/{force, displacement} [frame,
+    n_motions, d] with the conditions' names, kinds and held axes as attributes."""
+    if conditions.get("no_fail") is not None:
+        ds = f["grid"].create_dataset(
+            "no_fail", data=np.asarray(conditions["no_fail"]).T.astype(np.uint8)
+        )
+        ds.attrs["description"] = "1 on nodes of a no-fail region (their bonds never degrade)"
+    if "reactions" not in frame_shapes:
+        return
+    g = f.create_group("reactions")
+    motions = conditions.get("motions", [])
+    g.attrs["names"] = [m[0] for m in motions]
+    g.attrs["kinds"] = [m[1] for m in motions]
+    g.attrs["components"] = [m[2] for m in motions]
+    g.attrs["description"] = (
+        "force: what each prescribed motion exerts on the body (N/m, per unit thickness); "
+        "displacement: the mean displacement of its nodes (m); [frame, motion, axis]"
+    )
+    for key, shape in frame_shapes["reactions"].items():
+        new_series(f, f"reactions/{key}", shape.dtype, REACTION_UNITS[key], shape.shape)
 
 
 def create_in_place(path: str, build, *, overwrite: bool = False, resumable: bool = True):

@@ -24,9 +24,17 @@ def write_xdmf(file, path: str, lattice) -> None:
     field_rows = {
         field: group["time"][: group["values"].shape[0]] for field, group in file["fields"].items()
     }
+    # Static node masks, in every frame's grid (ParaView shows them beside the fields).
+    static = []
+    if "grid/no_fail" in file:
+        static.append(
+            '<Attribute Name="no_fail" AttributeType="Scalar" Center="Node">'
+            f'<DataItem Dimensions="1 {ny} {nx}" NumberType="UChar" Precision="1" '
+            f'Format="HDF">{name}:/grid/no_fail</DataItem></Attribute>'
+        )
     grids = []
     for t in times:
-        attrs = []
+        attrs = list(static)
         for field, field_times in field_rows.items():
             hits = np.flatnonzero(field_times == t)
             if not hits.size:

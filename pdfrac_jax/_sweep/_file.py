@@ -14,6 +14,8 @@ Layout (2D arrays as in a run file: row = y, column = x, vector components last)
   /members/completed         [n_members] bool
   /time, /steps              [n_frames] (s, and step index)
   /energies/<name>           [n_members, n_frames] (J/m), NaN until written
+  /reactions/force, /reactions/displacement  [n_members, n_frames, n_motions, 2] (N/m,
+                             m) with prescribed motion (as a run file's), NaN until written
   /fields/<name>/values      [n_members, n_saved, ny, nx(, 2)] (gzip), NaN until written
   /fields/<name>/time        [n_saved] (s)
   /summary/<column>          [n_members] the summary table (also written as CSV)
@@ -29,7 +31,8 @@ from .._errors import RunFileError
 from .._fields import ENERGY_NAMES, ENERGY_UNITS, FIELDS
 from .._runfile import RunData
 from .._runfile._layout import from_file_layout, open_run_file, to_file_layout
-from .._runfile._writer import create_in_place
+from .._runfile._reader import reactions_by_name
+from .._runfile._writer import REACTION_UNITS, condition_layout, create_in_place
 
 FORMAT = "pdfrac sweep"
 
@@ -109,6 +112,18 @@ class SweepWriter:
                         fillvalue=np.nan,
                     )
                     ds.attrs["units"] = ENERGY_UNITS
+            if "reactions" in frame_shapes:
+                motions = condition_layout(sweep.template.simulation)["motions"]
+                r = f.create_group("reactions")
+                for i, attr in enumerate(("names", "kinds", "components")):
+                    r.attrs[attr] = [m[i] for m in motions]
+                for key, shape in frame_shapes["reactions"].items():
+                    r.create_dataset(
+                        key,
+                        shape=(n, len(save_steps)) + shape.shape,
+                        dtype=shape.dtype,
+                        fillvalue=np.nan,
+                    ).attrs["units"] = REACTION_UNITS[key]
             fg = f.create_group("fields")
             for name, steps in field_steps.items():
                 spec = FIELDS[name]
@@ -142,6 +157,8 @@ class SweepWriter:
         if "energies" in frame:
             for key in ENERGY_NAMES:
                 f[f"energies/{key}"][members, frame_index] = np.asarray(frame["energies"][key])
+        for key, values in frame.get("reactions", {}).items():
+            f[f"reactions/{key}"][members, frame_index] = np.asarray(values)
         f.flush()
 
     def write_members(self, members: slice, *, status, finite, nonfinite_step, completed):
@@ -190,7 +207,9 @@ class SweepData:
     """A sweep file read back: parameters {key: [n_members]} with units, member scenes,
     status, finite and nonfinite_step per member, frame times (s) and steps, energies
     {name: [n_members, n_frames]} (J/m), field_times {name: [n_saved]} (s), the summary
-    table {column: [n_members]}, node coordinates x, y (m), and the file's outcome."""
+    table {column: [n_members]}, node coordinates x, y (m), the file's outcome, and with
+    prescribed motion the reactions {"force", "displacement": [n_members, n_frames,
+    n_motions, d], "names", "kinds", "components"}."""
 
     path: str
     x: np.ndarray
@@ -208,6 +227,7 @@ class SweepData:
     summary: dict
     completed: bool
     file_status: str
+    reactions: dict = dataclasses.field(default_factory=dict)
 
     @property
     def n_members(self) -> int:
@@ -231,6 +251,7 @@ class SweepData:
             fields={k: self.field(k, member) for k in names},
             completed=self.status[member] == "completed",
             status=self.status[member],
+            reactions=reactions_by_name(self.reactions, member),
         )
 
 
@@ -281,4 +302,14 @@ def read_sweep(path: str) -> SweepData:
             summary=summary,
             completed=bool(f.attrs.get("completed", False)),
             file_status=str(f.attrs.get("status", "")),
+            reactions=_reactions(f),
         )
+
+
+def _reactions(f: h5py.File) -> dict:
+    if "reactions" not in f:
+        return {}
+    g = f["reactions"]
+    out = {key: g[key][:] for key in ("force", "displacement")}
+    out.update({attr: _text(g.attrs[attr]) for attr in ("names", "kinds", "components")})
+    return out

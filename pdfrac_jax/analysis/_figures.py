@@ -16,6 +16,7 @@ from .._fields import FIELDS
 from .._runfile import RunData, read_run
 from ..scene import Scene
 from ._cracks import crack_history, crack_length, energy_density_peak, griffith_ratio
+from ._reaction_figures import plot_reactions, reaction_lines
 
 
 def rayleigh_speed(c_p: float, c_s: float) -> float:
@@ -266,6 +267,8 @@ def write_figures(path: str, out_dir: str, *, contour_times=None, dpi: int = 110
     a1.legend(fontsize=7)
     a2.legend(fontsize=7)
     save(fig, "tips.png")
+    plot_reactions(run, plt, save)
+    result["reaction_lines"] = reaction_lines(run)
     result["written"] = written
     result["skipped"] = skipped
     return result
@@ -296,4 +299,4 @@ def summary_lines(result: dict) -> list[str]:
             f"{p['distance'] * 1e3:.1f} mm from the nearest {tip}, "
             f"{'ahead of' if p['ahead'] else 'behind'} it"
         )
-    return lines
+    return lines + result.get("reaction_lines", [])

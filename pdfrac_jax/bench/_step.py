@@ -106,8 +106,9 @@ def _median_time(fn, repeats):
 def measure_step(name, precision, steps=50, repeats=5, numpy_steps=3) -> dict:
     """One row of `pdfrac bench`: the full step on grid `name` (a GRIDS key) in `precision`."""
     from .._driver import compute_frame
+    from .._initial import initial_state
     from .._model import bond_gamma, bond_r, force_density
-    from .._stepper import advance, initial_state
+    from .._stepper import advance
 
     nx, ny = GRIDS[name]
     sim = paper_like_scene(nx, ny, precision).build().simulation
@@ -224,7 +225,8 @@ def precision_ratio(grid: str, steps: int = 50, rounds: int = 15) -> dict:
     50-step chunks of both precisions, `rounds` times, and taking the median of the
     per-round ratios keeps the comparison fair.
     """
-    from .._stepper import advance, initial_state
+    from .._initial import initial_state
+    from .._stepper import advance
 
     states = {}
     for precision in ("float32", "float64"):
@@ -255,7 +257,8 @@ def bench_chunks(
     out=print,
 ):
     """ms/step against the scan chunk length, with and without donating the state's buffers."""
-    from .._stepper import advance, advance_donated, initial_state
+    from .._initial import initial_state
+    from .._stepper import advance, advance_donated
 
     if precision == "float64":
         jax.config.update("jax_enable_x64", True)

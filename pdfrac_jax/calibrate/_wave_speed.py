@@ -13,10 +13,11 @@ import numpy as np
 
 from .._degradation import NoDegradation
 from .._geometry import Rectangle
+from .._initial import initial_state
 from .._lattice import build_lattice
 from .._model import Model
 from .._stability import long_wave_speeds, stable_time_step
-from .._stepper import Simulation, advance, initial_state
+from .._stepper import Simulation, advance
 from ._lattice_properties import patch_lattice
 
 

@@ -32,8 +32,8 @@ class Scales(eqx.Module):
 
 
 def _convert(sim: Simulation, s: Scales, forward: bool) -> Simulation:
-    """Each component rescales itself (`scaled` on the potential, the law, the lattice and
-    the loads); the density is the one group kept here."""
+    """Each component rescales itself (`scaled` on the potential, the law, the lattice,
+    the loads and the prescribed motions); the density is the one group kept here."""
     L, T0, G = (s.length, s.time, s.energy) if forward else (1 / s.length, 1 / s.time, 1 / s.energy)
     model = sim.model
     model = eqx.tree_at(
@@ -55,6 +55,8 @@ def _convert(sim: Simulation, s: Scales, forward: bool) -> Simulation:
         sim.dt / T0,
         track_energy=sim.track_energy,
         frame_velocity=None if V is None else V * T0 / L,
+        motions=tuple(m.scaled(L, T0) for m in sim.motions),
+        no_fail=sim.no_fail,
     )
 
 

@@ -31,3 +31,41 @@ def apply_preset(scene, name: str):
         return type(scene).from_dict(data)
     except SceneError as exc:
         raise SceneError(f"preset {name!r} (grid.spacing x {factor}): {exc}") from None
+
+
+def load_totals(scene) -> list[float]:
+    """Per [[load]], the magnitude of its total force sum_x |B| V over the nodes it covers
+    (N/m per unit thickness in 2D) on the scene's own grid."""
+    import numpy as np
+
+    from .._lattice import _grid_points, grid_shape
+
+    body = scene.body.build()
+    h = scene.grid.spacing
+    points = _grid_points(tuple(body.bounds()[0]), grid_shape(body, h), h)
+    material = body.contains(points)
+    dim = points.shape[-1]
+    return [
+        float(np.linalg.norm(load.force))
+        * float(np.sum(load.region.build().contains(points) & material))
+        * h**dim
+        for load in scene.load
+    ]
+
+
+def preset_load_changes(scene, preset_scene, name: str) -> list[str]:
+    """What a preset does to each body-force load's total (a band the new spacing
+    resolves with another number of rows holds another force): one line per load
+    whose total moves by more than 1%."""
+    lines = []
+    before, after = load_totals(scene), load_totals(preset_scene)
+    for i, (a, b) in enumerate(zip(before, after, strict=True)):
+        if abs(b - a) > 0.01 * a:
+            ratio = f"x {b / a:.3g}" if a > 0 else "none before"
+            lines.append(
+                f"preset {name!r} changes load[{i}]'s total from {a:.4g} to {b:.4g} N/m "
+                f"({ratio}: its region holds a different number of node rows at "
+                f"grid.spacing = {preset_scene.grid.spacing:.4g} m); a [[traction]] on the "
+                "edge keeps its total at every spacing"
+            )
+    return lines

@@ -13,12 +13,21 @@ from .._closed_form import bond_energy_for, bond_stiffness_for, check_poisson
 from .._driver import SaveAt, Setup
 from .._errors import SceneError
 from .._geometry import Segment
+from .._initial import initial_state
 from .._lattice import build_lattice
 from .._loads import BodyForce
 from .._model import Model
 from .._stability import stable_time_step
-from .._stepper import Simulation, initial_state
-from ._presets import PRESETS, apply_preset
+from .._stepper import Simulation
+from ._condition_specs import MotionSpec, NoFailSpec, TractionSpec
+from ._conditions_build import (
+    build_motions,
+    build_no_fail,
+    build_tractions,
+    part_velocities,
+    region_nodes,
+)
+from ._presets import PRESETS, apply_preset, preset_load_changes
 from ._schedule import OutputSpec
 from ._schema import Spec, check_choice
 from ._size import check_size
@@ -60,6 +69,9 @@ class Scene(Spec):
     model: ModelSpec = ModelSpec()
     precrack: tuple[PrecrackSpec, ...] = ()
     load: tuple[LoadSpec, ...] = ()
+    motion: tuple[MotionSpec, ...] = ()
+    traction: tuple[TractionSpec, ...] = ()
+    no_fail: tuple[NoFailSpec, ...] = ()
     initial: InitialSpec = InitialSpec()
     output: OutputSpec = OutputSpec()
     precision: str = "float32"
@@ -96,7 +108,28 @@ class Scene(Spec):
                 len(load.force) == shape.dimension,
                 f"load[{i}].force = {list(load.force)} needs {shape.dimension} components (N/m^3).",
             )
+        for i, motion in enumerate(self.motion):
+            motion.check_dimension(shape.dimension, f"motion[{i}]")
+        names = [m.name for m in self.motion if m.name]
+        for name in names:
+            require(
+                names.count(name) == 1,
+                f"motion.name = {name!r} is given to {names.count(name)} motions; each "
+                "motion's reaction is saved under its name: make them unique.",
+            )
+        for i, traction in enumerate(self.traction):
+            require(
+                len(traction.traction) == shape.dimension,
+                f"traction[{i}].traction = {list(traction.traction)} needs {shape.dimension} "
+                "components (N/m^2).",
+            )
         self.initial.check_dimension(shape.dimension)
+        require(
+            not (self.motion and self.initial.velocity is not None),
+            "initial.velocity (a uniform velocity: the frame the state moves in) cannot be "
+            "combined with [[motion]]; give the moving part its velocity with "
+            "[[initial.parts]] instead.",
+        )
         require(
             min(u - lo for lo, u in zip(lower, upper, strict=True)) >= h,
             f"the body ({tuple(lower)}..{tuple(upper)}) is thinner than grid.spacing = {h}.",
@@ -199,7 +232,7 @@ class Scene(Spec):
                 stacklevel=3,
             )
 
-    def _initial_fields(self, points: np.ndarray):
+    def _initial_fields(self, points: np.ndarray, material: np.ndarray):
         """(u0, v0) arrays [d, *grid] from [initial] (None where not given), v0 relative
         to the frame moving with initial.velocity."""
         u0 = v0 = None
@@ -208,6 +241,8 @@ class Scene(Spec):
         if self.initial.displacement_gradient is not None:
             G = np.asarray(self.initial.displacement_gradient, dtype=np.float64)
             u0 = np.moveaxis(points @ G.T, -1, 0)
+        if self.initial.parts:
+            v0 = part_velocities(self.initial, points, material)
         return u0, v0
 
     def _saveat(self, dt: float, n_steps: int) -> SaveAt:
@@ -230,7 +265,16 @@ class Scene(Spec):
             SceneError: float64 without 64-bit JAX, or dt above the stability limit.
         """
         if self.preset:  # the Setup keeps the scene as run, the preset applied
-            return apply_preset(self, self.preset).build()
+            scene = apply_preset(self, self.preset)
+            for line in preset_load_changes(self, scene, self.preset):
+                warnings.warn(line, stacklevel=2)
+            try:
+                return scene.build()
+            except SceneError as exc:
+                factor = PRESETS[self.preset]
+                raise SceneError(
+                    f"preset {self.preset!r} (grid.spacing x {factor}): {exc}"
+                ) from None
         dtype = self.dtype
         check_size(self, dtype)  # before allocating or compiling anything
         lattice = build_lattice(
@@ -247,17 +291,14 @@ class Scene(Spec):
         material = np.asarray(lattice.material)
         loads = []
         for spec in self.load:
-            inside = spec.region.build().contains(points) & material
-            require(
-                bool(inside.any()),
-                f"load[{len(loads)}].region covers no node of the body, so the load would do "
-                "nothing; move the region onto the material (a band at least grid.spacing "
-                "thick) or remove the load.",
-            )
+            inside = region_nodes(spec.region, points, material, f"load[{len(loads)}]")
             field = np.zeros((lattice.dim,) + lattice.shape)
             for c in range(lattice.dim):
                 field[c][inside] = spec.force[c]
             loads.append(BodyForce(jnp.asarray(field, dtype), spec.build_time_function()))
+        loads += build_tractions(self.traction, points, material, self.grid.spacing, dtype)
+        motions = build_motions(self.motion, points, material, dtype)
+        no_fail = build_no_fail(self.no_fail, points, material)
         # The energy sums stay in the step whether or not energies are saved: measured,
         # the step without them is slower (XLA fuses the smaller program worse: float32
         # 3.25 vs 2.88 ms, float64 8.1 vs 5.8 ms on the paper grid), and the energy check,
@@ -271,6 +312,8 @@ class Scene(Spec):
             tuple(loads),
             jnp.asarray(dt, dtype),
             frame_velocity=None if velocity is None else jnp.asarray(velocity, dtype),
+            motions=motions,
+            no_fail=no_fail,
         )
         # Every real parameter in the scene's precision: the laws and time functions keep
         # their scalars weakly typed, which under 64-bit JAX made them float64 in a
@@ -285,7 +328,7 @@ class Scene(Spec):
             "the run would take no step; give time.end >= dt.",
         )
         self._warn_inexact_times(dt, n_steps)
-        u0, v0 = self._initial_fields(points)
+        u0, v0 = self._initial_fields(points, material)
         return Setup(
             simulation=sim,
             state=initial_state(sim, u0, v0),

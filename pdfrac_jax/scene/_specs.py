@@ -171,6 +171,23 @@ class ModelSpec(Spec):
         )
 
 
+def check_time_keys(spec, path: str) -> None:
+    """The time-function keys of a load, motion or traction (time_function, duration,
+    start, stop): values checked with their own path, then the function built."""
+    if spec.time_function == "ramp" and spec.duration is not None:
+        check_positive(f"{path}.duration", spec.duration, "s", f"ramp time of the {path}.")
+    if spec.time_function in ("pulse", "step") and spec.stop is not None:
+        require(
+            spec.stop > spec.start,
+            f"{path}.stop = {spec.stop!r} must be later than {path}.start = {spec.start!r} (s).",
+        )
+    build_time_function(spec, path)
+
+
+def build_time_function(spec, path: str):
+    return entry(TIME_FUNCTIONS, "time_function", spec.time_function, spec, path + ".").build(spec)
+
+
 class LoadSpec(Spec):
     """Body force `force` (N/m^3) on the nodes in `region`, times a time function.
 
@@ -191,20 +208,35 @@ class LoadSpec(Spec):
             all(np.isfinite(self.force)),
             f"load.force = {list(self.force)!r} must be finite (N/m^3).",
         )
-        if self.time_function == "ramp" and self.duration is not None:
-            check_positive("load.duration", self.duration, "s", "ramp time of the load.")
-        self.build_time_function()
+        check_time_keys(self, "load")
 
     def build_time_function(self):
-        return entry(TIME_FUNCTIONS, "time_function", self.time_function, self, "load.").build(self)
+        return build_time_function(self, "load")
+
+
+class PartSpec(Spec):
+    """An initial velocity (m/s) of the nodes in `region` (an impactor, a thrown part)."""
+
+    section = "initial.parts"
+    region: ShapeSpec
+    velocity: tuple[float, ...]
+
+    def validate(self):
+        require(
+            bool(np.all(np.isfinite(self.velocity))),
+            f"initial.parts.velocity = {list(self.velocity)!r} must be finite (m/s).",
+        )
 
 
 class InitialSpec(Spec):
-    """Uniform initial velocity (m/s) and affine initial displacement u = grad_u . x (m)."""
+    """Uniform initial velocity (m/s), affine initial displacement u = grad_u . x (m), and
+    the initial velocities of parts (`[[initial.parts]]`: region and velocity; there
+    they replace the uniform one)."""
 
     section = "initial"
     velocity: tuple[float, ...] | None = None
     displacement_gradient: tuple[tuple[float, ...], ...] | None = None
+    parts: tuple[PartSpec, ...] = ()
 
     def validate(self):
         for name in ("velocity", "displacement_gradient"):
@@ -229,6 +261,12 @@ class InitialSpec(Spec):
                 len(G) == dim and all(len(row) == dim for row in G),
                 f"initial.displacement_gradient = {_plain_list(G)} must be a {dim} x {dim} "
                 "matrix (a list of rows), the gradient of u for the body's dimension.",
+            )
+        for i, part in enumerate(self.parts):
+            require(
+                len(part.velocity) == dim,
+                f"initial.parts[{i}].velocity = {list(part.velocity)} needs {dim} components "
+                "(m/s).",
             )
 
 

@@ -1,0 +1,17 @@
+"""Boundary and region conditions: prescribed motion with its reactions, no-fail regions
+and tractions (one idea per file)."""
+
+from ._motion import AXES as AXES
+from ._motion import KINDS as KINDS
+from ._motion import PrescribedMotion as PrescribedMotion
+from ._motion import check_overlaps as check_overlaps
+from ._motion import hold_half_step as hold_half_step
+from ._motion import hold_positions as hold_positions
+from ._motion import hold_velocities as hold_velocities
+from ._motion import reaction_work as reaction_work
+from ._motion import reactions as reactions
+from ._no_fail import hold_bonds as hold_bonds
+from ._no_fail import protected_bonds as protected_bonds
+from ._traction import boundary_measure as boundary_measure
+from ._traction import exposed_faces as exposed_faces
+from ._traction import traction_field as traction_field

@@ -1,0 +1,136 @@
+"""The scene's condition sections: prescribed motion, tractions and no-fail regions.
+Quantities in SI units; types checked by `Spec`, value rules in each `validate`."""
+
+import numpy as np
+
+from .._conditions import AXES, KINDS
+from ._schema import Spec, check_choice
+from ._specs import ShapeSpec, build_time_function, check_time_keys, require
+
+
+class MotionSpec(Spec):
+    """Prescribed motion: the `components` (axes "x", "y") of the nodes in `region` follow
+    a displacement (kind = "displacement", m) or a velocity (kind = "velocity", m/s).
+
+    The value of held component c at reference position x and time t is
+    (value[c] + gradient[c] . (x - reference)) f(t): `gradient` (one row of d numbers
+    per held component, value per metre) makes a linear profile (a shear, a rotation);
+    f is the time function (keys as for loads). From `release` (s) on, the components
+    are free again. `name` labels its reaction force in the run file and figures.
+    """
+
+    section = "motion"
+    region: ShapeSpec
+    kind: str
+    value: tuple[float, ...]
+    components: tuple[str, ...] | None = None
+    name: str = ""
+    gradient: tuple[tuple[float, ...], ...] | None = None
+    reference: tuple[float, ...] | None = None
+    time_function: str = "constant"
+    duration: float | None = None
+    start: float = 0.0
+    stop: float | None = None
+    release: float | None = None
+
+    def validate(self):
+        check_choice("motion.kind", self.kind, KINDS)
+        unit = "m" if self.kind == "displacement" else "m/s"
+        require(
+            all(np.isfinite(self.value)),
+            f"motion.value = {list(self.value)!r} must be finite ({unit}).",
+        )
+        for axis in self.components or ():
+            check_choice("motion.components[]", axis, AXES[:3])
+        if self.gradient is not None:
+            flat = [x for row in self.gradient for x in row]
+            require(
+                bool(np.all(np.isfinite(flat))),
+                f"motion.gradient = {[list(r) for r in self.gradient]} must be finite.",
+            )
+        if self.release is not None:
+            require(
+                np.isfinite(self.release) and self.release > 0,
+                f"motion.release = {self.release!r} must be a positive time (s); leave it out "
+                "to hold the region for the whole run.",
+            )
+        check_time_keys(self, "motion")
+
+    def axes(self, dim: int) -> tuple[int, ...]:
+        names = self.components if self.components is not None else AXES[:dim]
+        return tuple(AXES.index(a) for a in names)
+
+    def check_dimension(self, dim: int, path: str) -> None:
+        names = self.components if self.components is not None else AXES[:dim]
+        for axis in names:
+            require(
+                AXES.index(axis) < dim,
+                f"{path}.components names {axis!r}, which a {dim}D body does not have; "
+                f"choose from {list(AXES[:dim])}.",
+            )
+        require(
+            len(set(names)) == len(names),
+            f"{path}.components = {list(names)} names an axis twice.",
+        )
+        require(
+            len(self.value) == len(names),
+            f"{path}.value = {list(self.value)} needs one number per held component {list(names)}.",
+        )
+        if self.gradient is not None:
+            require(
+                len(self.gradient) == len(names) and all(len(r) == dim for r in self.gradient),
+                f"{path}.gradient needs one row of {dim} numbers (value per m) per held "
+                f"component {list(names)}.",
+            )
+        if self.reference is not None:
+            require(
+                len(self.reference) == dim,
+                f"{path}.reference = {list(self.reference)} needs {dim} coordinates (m).",
+            )
+
+    def values(self, points: np.ndarray, dim: int) -> np.ndarray:
+        """[n_components, *grid]: value[c] + gradient[c] . (x - reference)."""
+        base = np.asarray(self.value, dtype=np.float64)
+        out = np.broadcast_to(
+            base.reshape((-1,) + (1,) * dim), (len(base),) + points.shape[:-1]
+        ).copy()
+        if self.gradient is not None:
+            ref = np.zeros(dim) if self.reference is None else np.asarray(self.reference)
+            out += np.moveaxis((points - ref) @ np.asarray(self.gradient).T, -1, 0)
+        return out
+
+    def build_time_function(self):
+        return build_time_function(self, "motion")
+
+
+class TractionSpec(Spec):
+    """A traction `traction` (N/m^2, a vector) on the body's boundary inside `region`,
+    times a time function (keys as for loads). It is spread over the boundary nodes by
+    their exposed grid faces, so its total (traction x edge length, N/m in 2D) does not
+    change with grid.spacing (see `pdfrac_jax._conditions._traction`)."""
+
+    section = "traction"
+    region: ShapeSpec
+    traction: tuple[float, ...]
+    time_function: str = "constant"
+    duration: float | None = None
+    start: float = 0.0
+    stop: float | None = None
+
+    def validate(self):
+        require(
+            all(np.isfinite(self.traction)),
+            f"traction.traction = {list(self.traction)!r} must be finite (N/m^2).",
+        )
+        check_time_keys(self, "traction")
+
+    def build_time_function(self):
+        return build_time_function(self, "traction")
+
+
+class NoFailSpec(Spec):
+    """A no-fail region: bonds with an end on its nodes never degrade (near grips and
+    loaded edges)."""
+
+    section = "no_fail"
+    region: ShapeSpec

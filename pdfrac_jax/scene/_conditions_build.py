@@ -1,0 +1,87 @@
+"""From a scene's condition sections to the Simulation's conditions (host side)."""
+
+import jax.numpy as jnp
+import numpy as np
+
+from .._conditions import PrescribedMotion, boundary_measure, check_overlaps, traction_field
+from .._loads import BodyForce
+from ._specs import require
+
+
+def region_nodes(region, points, material, path: str) -> np.ndarray:
+    """The material nodes of a region, refused in one line when there are none."""
+    inside = region.build().contains(points) & material
+    require(
+        bool(inside.any()),
+        f"{path}.region covers no node of the body, so it would do nothing; move the "
+        "region onto the material (a band at least grid.spacing thick) or remove it.",
+    )
+    return inside
+
+
+def build_motions(specs, points, material, dtype) -> tuple[PrescribedMotion, ...]:
+    """The [[motion]] conditions, overlapping ones refused naming both."""
+    dim = points.shape[-1]
+    motions, names = [], []
+    for i, spec in enumerate(specs):
+        mask = region_nodes(spec.region, points, material, f"motion[{i}]")
+        names.append(f"motion[{i}]" + (f" ({spec.name!r})" if spec.name else ""))
+        motions.append(
+            PrescribedMotion(
+                spec.kind,
+                spec.axes(dim),
+                jnp.asarray(mask),
+                jnp.asarray(spec.values(points, dim), dtype),
+                spec.build_time_function(),
+                jnp.asarray(np.inf if spec.release is None else spec.release, dtype),
+                name=spec.name or f"motion{i}",
+            )
+        )
+    check_overlaps(motions, names)
+    return tuple(motions)
+
+
+def build_tractions(specs, points, material, spacing: float, dtype) -> list[BodyForce]:
+    """The [[traction]] tables as body forces on the boundary nodes of their regions."""
+    loads = []
+    for i, spec in enumerate(specs):
+        region = spec.region.build().contains(points) & material
+        require(
+            boundary_measure(material, region, spacing) > 0,
+            f"traction[{i}].region holds no boundary node of the body, so the traction "
+            "would do nothing; put the region over an edge of the material (it loads the "
+            "boundary inside it) or remove the traction.",
+        )
+        field = traction_field(material, region, spec.traction, spacing)
+        loads.append(BodyForce(jnp.asarray(field, dtype), spec.build_time_function()))
+    return loads
+
+
+def build_no_fail(specs, points, material):
+    """The union of the [[no_fail]] regions' nodes [*grid], or None without any."""
+    if not specs:
+        return None
+    no_fail = np.zeros(material.shape, bool)
+    for i, spec in enumerate(specs):
+        no_fail |= region_nodes(spec.region, points, material, f"no_fail[{i}]")
+    return jnp.asarray(no_fail)
+
+
+def part_velocities(initial, points, material) -> np.ndarray:
+    """v0 [d, *grid] of [[initial.parts]] (relative to the uniform initial.velocity, the
+    frame's), zero elsewhere; overlapping parts refused."""
+    dim = points.shape[-1]
+    frame = np.zeros(dim) if initial.velocity is None else np.asarray(initial.velocity)
+    v0 = np.zeros((dim,) + points.shape[:-1])
+    taken = np.zeros(points.shape[:-1], bool)
+    for i, part in enumerate(initial.parts):
+        inside = region_nodes(part.region, points, material, f"initial.parts[{i}]")
+        require(
+            not (inside & taken).any(),
+            f"initial.parts[{i}].region overlaps an earlier part on "
+            f"{int((inside & taken).sum())} node(s); give each node one initial velocity.",
+        )
+        taken |= inside
+        for c in range(dim):
+            v0[c][inside] = part.velocity[c] - frame[c]
+    return v0
