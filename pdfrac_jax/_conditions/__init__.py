@@ -12,6 +12,7 @@ from ._motion import reaction_work as reaction_work
 from ._motion import reactions as reactions
 from ._no_fail import hold_bonds as hold_bonds
 from ._no_fail import protected_bonds as protected_bonds
+from ._traction import NORMALS as NORMALS
 from ._traction import boundary_measure as boundary_measure
 from ._traction import exposed_faces as exposed_faces
 from ._traction import traction_field as traction_field

@@ -12,7 +12,9 @@ Where it enters velocity Verlet (step n, t -> t + dt; `a` holds the free acceler
 A condition holds for the steps that start before its release time; after that its
 dofs move freely. The reaction R (N/m^3) is what the condition adds to f + b so that the
 dofs follow it: rho a_held - (f + b), with a_held = 2 (v' - v_half) / dt the acceleration
-of the second half kick (0 for a displacement condition). Its work per step enters the
+of the second half kick (0 for a displacement condition; at t = 0, the first half
+kick's, so that the reactions' time integral is the momentum they put in). Its work
+per step enters the
 external work as rho/2 (v'^2 - v^2) - (F + F')/2 . du per dof (F = f + b), the same
 trapezoid that the free dofs' discrete energy balance follows, so a driven run's energy
 residual stays at the level of a body-force run's.
@@ -65,18 +67,28 @@ class PrescribedMotion(eqx.Module):
 
     def active(self, t) -> Array:
         """Whether the condition holds during a step that starts at t (s)."""
-        return t < self.release
+        return t < self.release.astype(t.dtype)
 
     def value(self, c: int, t) -> Array:
-        """The prescribed value of held component number c (its row) at time t, [*grid]."""
-        return self.values[c] * self.time_function(t).astype(self.values.dtype)
+        """The prescribed value of held component number c (its row) at time t, [*grid],
+        in the precision of t (the run's)."""
+        return self.values[c].astype(t.dtype) * self.time_function(t).astype(t.dtype)
 
-    def held_acceleration(self, c: int, t, dt) -> Array:
-        """a_held of the second half kick that ends at t (m/s^2, [*grid]): 2 (V(t) -
-        V(t - dt/2)) / dt for a velocity condition, 0 for a displacement condition."""
-        if self.kind == "displacement":
-            return jnp.zeros_like(self.values[c])
-        return (self.value(c, t) - self.value(c, t - 0.5 * dt)) * (2.0 / dt)
+    def held_acceleration(self, c: int, state, dt) -> Array:
+        """The acceleration (m/s^2, [*grid]) of the held component number c in the half
+        kick that ends at the state: 2 (V(t) - V(t - dt/2)) / dt for a velocity
+        condition, 0 for a displacement one; at the first state (step 0) the half kick
+        that starts there: 2 (v_half - v) / dt, v_half = V(dt/2) or (U(dt) - u) / dt."""
+        t = state.time
+        axis = self.components[c]
+        if self.kind == "velocity":
+            later = (self.value(c, t) - self.value(c, t - 0.5 * dt)) * (2.0 / dt)
+            v_half = self.value(c, t + 0.5 * dt)
+        else:
+            later = jnp.zeros(self.values.shape[1:], t.dtype)
+            v_half = (self.value(c, t + dt) - state.u[axis]) * (1.0 / dt)
+        if_first = (v_half - state.v[axis]) * (2.0 / dt)
+        return jnp.where(state.step == 0, if_first, later)
 
     def scaled(self, length, time) -> "PrescribedMotion":
         """In units of length (m) and time (s): displacements / length, velocities x
@@ -174,7 +186,7 @@ def reactions(sim, state) -> dict[str, Array]:
         count = jnp.maximum(jnp.sum(m.mask.astype(dtype)), 1.0)
         force = [jnp.zeros((), dtype)] * dim
         for row, c in enumerate(m.components):
-            a_held = m.held_acceleration(row, state.time, sim.dt).astype(dtype)
+            a_held = m.held_acceleration(row, state, sim.dt).astype(dtype)
             density_of_force = rho * (a_held - state.a[c])
             force[c] = volume * jnp.sum(held * density_of_force)
         forces.append(jnp.stack(force))

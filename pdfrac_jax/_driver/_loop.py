@@ -10,7 +10,8 @@ import numpy as np
 
 from .._errors import RunInterrupted, SimulationError
 from .._fields import ENERGY_NAMES
-from .._runfile import H5Writer
+from .._runfile import H5Writer, condition_layout
+from .._runfile._reader import reactions_by_name
 from .._state import State
 from .._stepper import Simulation, advance, first_nonfinite_step
 from ._checks import (
@@ -245,6 +246,16 @@ def run_chunks(
     energy = {}
     if saveat.energies and frames:
         energy = {k: np.asarray([f["energies"][k] for f in frames]) for k in ENERGY_NAMES}
+    reactions = {}
+    if sim.motions and saveat.energies and frames:
+        table = {
+            key: np.stack([f["reactions"][key] for f in frames])
+            for key in ("force", "displacement")
+        }
+        layout = condition_layout(sim)["motions"]
+        for i, attr in enumerate(("names", "kinds", "components")):
+            table[attr] = [m[i] for m in layout]
+        reactions = reactions_by_name(table)
     return Solution(
         times=np.asarray(times),
         steps=np.asarray(steps),
@@ -257,4 +268,5 @@ def run_chunks(
         ms_per_step=(
             1e3 * clock["steady"] / clock["steady_steps"] if clock["steady_steps"] else float("nan")
         ),
+        reactions=reactions,
     )

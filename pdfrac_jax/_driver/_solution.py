@@ -16,6 +16,9 @@ class Solution(eqx.Module):
     wall_time: the whole solve (s); compile_time: the calls that compiled a new scan
     length (the steps themselves then run queued); ms_per_step: completion-to-completion
     time per step of the other chunks (steady state, including the saved frames' compute).
+    reactions: with prescribed motion, {name: {"force": [n_frames, d] (N/m in 2D),
+    "displacement": [n_frames, d] (m), "kind", "components"}} at the frames with
+    energies (as `RunData.reactions`).
     """
 
     times: np.ndarray
@@ -27,3 +30,4 @@ class Solution(eqx.Module):
     wall_time: float
     compile_time: float
     ms_per_step: float
+    reactions: dict = eqx.field(default_factory=dict)

@@ -5,6 +5,7 @@ from .._runfile import read_run as read_run
 from ._cracks import CRACK_THRESHOLD as CRACK_THRESHOLD
 from ._cracks import CrackHistory as CrackHistory
 from ._cracks import CrackPath as CrackPath
+from ._cracks import crack_angle as crack_angle
 from ._cracks import crack_branches_at as crack_branches_at
 from ._cracks import crack_history as crack_history
 from ._cracks import crack_length as crack_length

@@ -280,3 +280,63 @@ def energy_density_peak(W, damage, x, y, tips, *, intact_below: float = 1e-6):
     d = np.linalg.norm(tips - point, axis=1)
     k = int(np.argmin(d))
     return (float(point[0]), float(point[1])), float(d[k]), bool(point[0] > tips[k, 0])
+
+
+def _connected(mask: np.ndarray, seeds: np.ndarray, reach: int = 2) -> np.ndarray:
+    """The nodes of `mask` linked to `seeds` through nodes of `mask` at most `reach` grid
+    steps apart (a crack traced at a threshold can miss a node here and there)."""
+    grown = seeds & mask
+    n = grown.shape
+    while True:
+        padded = np.pad(grown, reach)
+        near = np.zeros_like(grown)
+        for dx in range(-reach, reach + 1):
+            for dy in range(-reach, reach + 1):
+                near |= padded[reach + dx : reach + dx + n[0], reach + dy : reach + dy + n[1]]
+        bigger = near & mask
+        if (bigger == grown).all():
+            return grown
+        grown = bigger
+
+
+def crack_angle(
+    damage,
+    x,
+    y,
+    tip,
+    *,
+    r_min: float,
+    r_max: float,
+    threshold: float = CRACK_THRESHOLD,
+    behind: float = 100.0,
+) -> dict:
+    """The direction of the crack that leaves a notch tip, from a damage field [nx, ny].
+
+    The crack is the set of cracked nodes (damage > threshold) not behind the tip (more
+    than `behind` degrees from +x: the notch's own cut) and linked to it through cracked
+    nodes at most two grid steps apart, from those within r_min of it; its nodes
+    r_min..r_max (m) from the tip give the direction (their distance-weighted mean).
+
+    Returns:
+        {angle (degrees from +x, counter-clockwise; the notch axis being +x), spread (the
+        weighted standard deviation of the nodes' angles, degrees), nodes (how many were
+        fitted), reach (m: the farthest node of the crack from the tip)}; angle NaN where
+        no crack leaves the tip.
+    """
+    d = np.asarray(damage)
+    X, Y = np.meshgrid(np.asarray(x), np.asarray(y), indexing="ij")
+    dx, dy = X - tip[0], Y - tip[1]
+    r = np.hypot(dx, dy)
+    theta = np.degrees(np.arctan2(dy, dx))
+    ahead = (d > threshold) & (np.abs(theta) <= behind)
+    crack = _connected(ahead | ((d > threshold) & (r < r_min)), (d > threshold) & (r < r_min))
+    crack &= ahead
+    reach = float(r[crack].max()) if crack.any() else 0.0
+    near = crack & (r >= r_min) & (r <= r_max)
+    if not near.any():
+        return dict(angle=float("nan"), spread=float("nan"), nodes=0, reach=reach)
+    w = r[near]
+    ux, uy = np.sum(w * dx[near] / r[near]), np.sum(w * dy[near] / r[near])
+    angle = float(np.degrees(np.arctan2(uy, ux)))
+    spread = float(np.sqrt(np.average((theta[near] - angle) ** 2, weights=w)))
+    return dict(angle=angle, spread=spread, nodes=int(near.sum()), reach=reach)

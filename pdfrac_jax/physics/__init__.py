@@ -4,9 +4,14 @@ Bond values (`bond_r`, `bond_gamma`), the kernel and weights, forces and energie
 node fields (damage, W, Z), the stencil (`half_offsets`, `ball_volume`), the
 linearised dynamics (`dispersion_matrix`, `max_frequency`, `silling_askari_time_step`),
 the smooth cutoff of the gradual laws, the kinetic energy and the in-jit finite check.
-All in SI units; see each docstring.
+The conditions' pieces: `protected_bonds` (no-fail), `exposed_faces` (where a
+traction acts), `reactions` (what prescribed motion exerts). All in SI units; see each
+docstring.
 """
 
+from .._conditions import exposed_faces as exposed_faces
+from .._conditions import protected_bonds as protected_bonds
+from .._conditions import reactions as reactions
 from .._degradation import smooth_cutoff as smooth_cutoff
 from .._lattice import ball_volume as ball_volume
 from .._lattice import half_offsets as half_offsets

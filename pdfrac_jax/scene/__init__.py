@@ -8,6 +8,9 @@ from ._builtin import BUILTIN_SCENES as BUILTIN_SCENES
 from ._builtin import DEFAULT_SCENE as DEFAULT_SCENE
 from ._builtin import builtin_scene_text as builtin_scene_text
 from ._builtin import load_scene as load_scene
+from ._condition_specs import MotionSpec as MotionSpec
+from ._condition_specs import NoFailSpec as NoFailSpec
+from ._condition_specs import TractionSpec as TractionSpec
 from ._presets import PRESETS as PRESETS
 from ._presets import apply_preset as apply_preset
 from ._registry import DEGRADATIONS as DEGRADATIONS
@@ -26,6 +29,7 @@ from ._specs import InitialSpec as InitialSpec
 from ._specs import LoadSpec as LoadSpec
 from ._specs import MaterialSpec as MaterialSpec
 from ._specs import ModelSpec as ModelSpec
+from ._specs import PartSpec as PartSpec
 from ._specs import PrecrackSpec as PrecrackSpec
 from ._specs import ShapeSpec as ShapeSpec
 from ._specs import TimeSpec as TimeSpec

@@ -3,7 +3,7 @@ Quantities in SI units; types checked by `Spec`, value rules in each `validate`.
 
 import numpy as np
 
-from .._conditions import AXES, KINDS
+from .._conditions import AXES, KINDS, NORMALS
 from ._schema import Spec, check_choice
 from ._specs import ShapeSpec, build_time_function, check_time_keys, require
 
@@ -104,14 +104,16 @@ class MotionSpec(Spec):
 
 
 class TractionSpec(Spec):
-    """A traction `traction` (N/m^2, a vector) on the body's boundary inside `region`,
-    times a time function (keys as for loads). It is spread over the boundary nodes by
-    their exposed grid faces, so its total (traction x edge length, N/m in 2D) does not
-    change with grid.spacing (see `pdfrac_jax._conditions._traction`)."""
+    """A traction `traction` (N/m^2, a vector) on the part of the body's boundary inside
+    `region` whose outward normal is `normal` ("+x", "-x", "+y", "-y"), times a time
+    function (keys as for loads). It is spread over the boundary nodes by their exposed
+    grid faces, so its total (traction x edge length, N/m in 2D) does not change with
+    grid.spacing (see `pdfrac_jax._conditions._traction`)."""
 
     section = "traction"
     region: ShapeSpec
     traction: tuple[float, ...]
+    normal: str
     time_function: str = "constant"
     duration: float | None = None
     start: float = 0.0
@@ -122,6 +124,7 @@ class TractionSpec(Spec):
             all(np.isfinite(self.traction)),
             f"traction.traction = {list(self.traction)!r} must be finite (N/m^2).",
         )
+        check_choice("traction.normal", self.normal, NORMALS[:6])
         check_time_keys(self, "traction")
 
     def build_time_function(self):

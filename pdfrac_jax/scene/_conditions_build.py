@@ -47,12 +47,12 @@ def build_tractions(specs, points, material, spacing: float, dtype) -> list[Body
     for i, spec in enumerate(specs):
         region = spec.region.build().contains(points) & material
         require(
-            boundary_measure(material, region, spacing) > 0,
-            f"traction[{i}].region holds no boundary node of the body, so the traction "
-            "would do nothing; put the region over an edge of the material (it loads the "
-            "boundary inside it) or remove the traction.",
+            boundary_measure(material, region, spacing, spec.normal) > 0,
+            f"traction[{i}].region holds no boundary of the body facing {spec.normal}, so "
+            "the traction would do nothing; put the region over such an edge of the "
+            "material (it loads the boundary inside it) or fix traction.normal.",
         )
-        field = traction_field(material, region, spec.traction, spacing)
+        field = traction_field(material, region, spec.traction, spacing, spec.normal)
         loads.append(BodyForce(jnp.asarray(field, dtype), spec.build_time_function()))
     return loads
 

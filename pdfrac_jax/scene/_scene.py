@@ -123,6 +123,11 @@ class Scene(Spec):
                 f"traction[{i}].traction = {list(traction.traction)} needs {shape.dimension} "
                 "components (N/m^2).",
             )
+            require(
+                "xyz".index(traction.normal[1]) < shape.dimension,
+                f"traction[{i}].normal = {traction.normal!r}: a {shape.dimension}D body has "
+                f"no {traction.normal[1]} axis.",
+            )
         self.initial.check_dimension(shape.dimension)
         require(
             not (self.motion and self.initial.velocity is not None),
