@@ -19,7 +19,7 @@ by 60 us; the convex-concave profile holds compression and keeps it below 1e-3.
 Drive: u_x velocity 16.5 m/s, ramped over 1 us (Borden et al. 2012), on a band of one
 horizon at x = 0 between the notches, kept from breaking (a no-fail region, as at the
 peers' loaded edges). The crack angle is read off the damage at the end from the
-cracked nodes 3-15 horizons from each tip that connect to it (`analysis.crack_angle`),
+cracked nodes 3-25 mm from each tip that connect to it (`analysis.crack_angle`),
 measured from the notch axis (+x); positive is away from the plate's mid-line.
 """
 
@@ -71,14 +71,13 @@ def kalthoff_scene(spacing: float, end: float, speed: float = 16.5) -> pf.Scene:
     )
 
 
-def angles(damage, x, y, horizon: float) -> dict:
+def angles(damage, x, y, r_min: float = 3e-3, r_max: float = 25e-3) -> dict:
     """The crack angle at each notch tip: (degrees from +x, positive away from the
-    mid-line), with the fit's spread and the crack's reach from the tip."""
+    mid-line) of the crack's nodes r_min..r_max (m) from the tip, with the fit's spread
+    and the crack's reach from the tip."""
     out = {}
     for name, sign in (("upper", 1.0), ("lower", -1.0)):
-        a = crack_angle(
-            damage, x, y, (NOTCH_LENGTH, sign * NOTCH_Y), r_min=3 * horizon, r_max=15 * horizon
-        )
+        a = crack_angle(damage, x, y, (NOTCH_LENGTH, sign * NOTCH_Y), r_min=r_min, r_max=r_max)
         a["outward_angle"] = sign * a["angle"]
         out[name] = a
     return out
@@ -143,7 +142,7 @@ def main(argv=None):
     lattice = setup.simulation.lattice
     x, y = lattice.coordinates()
     damage = sol.fields["damage"][-1]
-    result = angles(damage, x, y, float(lattice.horizon))
+    result = angles(damage, x, y)
     e = sol.energies
     scale = e["kinetic"] + e["elastic"] + e["damage"] + np.abs(e["external_work"])
     residual = float(np.max(np.abs(e["residual"][1:]) / np.maximum(scale[1:], 1e-300)))

@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._conditions import hold_bonds, hold_positions, hold_velocities, protected_bonds
+from ._conditions import hold_bonds, hold_start, protected_bonds
 from ._jit import dispatch_jit
 from ._loads import body_force
 from ._model import bond_gamma, bond_r, force_density
@@ -65,9 +65,7 @@ def _initial_state(sim: Simulation, u, v) -> State:
     u = jnp.where(mask, u, 0.0)
     v = jnp.where(mask, v, 0.0)
     if sim.motions:  # held dofs start on their condition's value at t = 0
-        zero = jnp.zeros((), dtype)
-        u = hold_positions(sim.motions, u, zero - sim.dt, sim.dt)
-        v = hold_velocities(sim.motions, v, v, zero - sim.dt, sim.dt)
+        u, v = hold_start(sim.motions, u, v)
     r = bond_r(lattice, u)
     law = model.degradation
     r_c = model.potential.critical_r

@@ -115,7 +115,9 @@ def condition_lines(setup: Setup) -> list[str]:
     for i, spec in enumerate(scene.traction if scene is not None else ()):
         lines.append(f"traction[{i}]: {list(spec.traction)} N/m^2 on the boundary in its region")
     if sim.no_fail is not None:
-        lines.append(f"no-fail: {int(np.sum(np.asarray(sim.no_fail)))} nodes (bonds never degrade)")
+        lines.append(
+            f"no-fail: {int(np.sum(np.asarray(sim.no_fail.mask)))} nodes (bonds never degrade)"
+        )
     if scene is not None and scene.initial.parts:
         lines.append(f"initial parts: {len(scene.initial.parts)} region(s) with own velocity")
     return lines

@@ -3,16 +3,15 @@
 import equinox as eqx
 import jax.numpy as jnp
 from jax import lax
-from jaxtyping import Array, Bool, Float, Int
+from jaxtyping import Array, Float, Int
 
 from ._conditions import (
+    NoFailRegion,
     PrescribedMotion,
-    hold_bonds,
-    hold_half_step,
+    add_reaction_work,
+    hold_bonds_on_box,
     hold_positions,
     hold_velocities,
-    protected_bonds,
-    reaction_work,
 )
 from ._errors import SceneError
 from ._jit import dispatch_jit
@@ -45,8 +44,8 @@ class Simulation(eqx.Module):
 
     motions: prescribed displacements and velocities of regions (`PrescribedMotion`;
     where they enter the step: `pdfrac_jax._conditions._motion`), their work part of
-    the external work; no_fail: nodes [*grid] whose bonds never degrade (no-fail
-    regions), or None. A scene without them compiles the step it always had.
+    the external work; no_fail: the nodes whose bonds never degrade (`NoFailRegion`), or
+    None. A scene without them compiles the step it always had.
     """
 
     model: Model
@@ -56,7 +55,7 @@ class Simulation(eqx.Module):
     track_energy: bool = eqx.field(static=True, default=True, kw_only=True)
     frame_velocity: Float[Array, " dim"] | None = eqx.field(default=None, kw_only=True)
     motions: tuple[PrescribedMotion, ...] = eqx.field(default=(), kw_only=True)
-    no_fail: Bool[Array, "*grid"] | None = eqx.field(default=None, kw_only=True)
+    no_fail: NoFailRegion | None = eqx.field(default=None, kw_only=True)
 
     def __check_init__(self):
         if self.motions and self.frame_velocity is not None:
@@ -96,12 +95,11 @@ def step(sim: Simulation, state: State) -> State:
     n_off = len(lattice.offsets)
 
     v_half = state.v + 0.5 * dt * state.a
-    if sim.motions:
-        v_half = hold_half_step(sim.motions, state.u, v_half, state.time, dt)
     du = dt * v_half
     u = state.u + du
-    if sim.motions:
-        u = hold_positions(sim.motions, u, state.time, dt)
+    if sim.motions:  # the held dofs' u', and their displacement in the step
+        u = hold_positions(sim.motions, state.u, u, state.time, dt)
+        du = u - state.u
     # Bonds on the extended domain (grid + halo, no bonds in the halo): the force then
     # reads reverse bonds by slicing instead of padding each bond array (-23% per step).
     r = bond_r(lattice, u, extended=True)
@@ -109,7 +107,7 @@ def step(sim: Simulation, state: State) -> State:
     history_ext = None if state.history is None else lattice.pad(state.history)
     protected = None
     if sim.no_fail is not None:
-        protected = protected_bonds(lattice, sim.no_fail, extended=True)
+        protected = sim.no_fail.protected_on_box(lattice)
     intact_k, history_k, gamma_new, slopes = [], [], [], []
     # Energy released by degradation, per node (each half bond at its first node): the
     # step reduces nothing; `advance` sums the pending arrays once per call (a reduction
@@ -120,7 +118,9 @@ def step(sim: Simulation, state: State) -> State:
         hist_old = None if history_ext is None else history_ext[k]
         ok, hist = law.update(intact_ext[k], hist_old, r[k], r_c, dt)
         if protected is not None:
-            ok, hist = hold_bonds(protected[k], intact_ext[k], hist_old, ok, hist)
+            ok, hist = hold_bonds_on_box(
+                sim.no_fail, lattice, protected, k, intact_ext[k], hist_old, ok, hist
+            )
         gam = law.gamma(ok, hist, r_c).astype(u.dtype)
         if sim.track_energy:
             energy, slope = model.potential.g_and_dg(r[k])
@@ -140,7 +140,7 @@ def step(sim: Simulation, state: State) -> State:
     a = jnp.where(lattice.material, a, 0.0)
     v = v_half + 0.5 * dt * a
     if sim.motions:
-        v = hold_velocities(sim.motions, v, v_half, state.time, dt)
+        v = hold_velocities(sim.motions, state.u, v, state.time, dt)
 
     pending_work = state.pending_external_work
     pending_damage = state.pending_damage_energy
@@ -152,8 +152,9 @@ def step(sim: Simulation, state: State) -> State:
         # Components added one by one: jnp.sum(axis=0) becomes a YNNPACK reduction on
         # CPU that took 1.8 ms/step on the paper grid; this stays in a loop fusion.
         work = lattice.node_volume() * sum(power[c] for c in range(lattice.dim))
+        pending_work = pending_work + work
         if sim.motions:
-            work = work + reaction_work(
+            pending_work = add_reaction_work(
                 sim.motions,
                 model.density,
                 lattice.node_volume(),
@@ -161,10 +162,10 @@ def step(sim: Simulation, state: State) -> State:
                 v,
                 state.a,
                 a,
-                u - state.u,
+                du,
                 state.time,
+                pending_work,
             )
-        pending_work = pending_work + work
         pending_damage = pending_damage + released
     return eqx.tree_at(
         lambda s: (

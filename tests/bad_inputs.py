@@ -79,6 +79,106 @@ SCENE_CASES = [
     ('degradation = "instant"', {"model.degradation": "instant"}, r"Did you mean 'instant_break'"),
 ]
 
+# Conditions: prescribed motion, tractions, no-fail regions, parts with a velocity.
+GRIP = {"shape": "rectangle", "lower": [0.0, 0.0], "upper": [0.2, 0.006]}
+NOWHERE = {"shape": "rectangle", "lower": [1.0, 1.0], "upper": [2.0, 2.0]}
+RIGHT = {"shape": "rectangle", "lower": [0.19, 0.0], "upper": [0.2, 0.1]}
+
+
+def _motion(**keys):
+    return [{"region": GRIP, "kind": "velocity", "components": ["y"], "value": [1.0], **keys}]
+
+
+SCENE_CASES += [
+    ('motion kind = "velocty"', {"motion": _motion(kind="velocty")}, r"Did you mean 'velocity'"),
+    ("misspelt motion key", {"motion": _motion(relase=1e-5)}, r"Did you mean 'release'"),
+    (
+        "two values for one held component",
+        {"motion": _motion(value=[1.0, 2.0])},
+        r"motion\[0\].value = \[1.0, 2.0\] needs one number per held component",
+    ),
+    (
+        'components = ["z"] in 2D',
+        {"motion": _motion(components=["z"])},
+        r"motion\[0\].components names 'z', which a 2D body does not have",
+    ),
+    (
+        "motion value = NaN",
+        {"motion": _motion(value=[NAN])},
+        r"motion\[0\].value .* must be finite",
+    ),
+    (
+        "gradient of the wrong shape",
+        {"motion": _motion(gradient=[[1.0]])},
+        r"motion\[0\].gradient needs one row of 2 numbers",
+    ),
+    (
+        "release = -1e-6",
+        {"motion": _motion(release=-1e-6)},
+        r"motion\[0\].release = -1e-06 must be a positive time",
+    ),
+    (
+        "pulse that stops before it starts",
+        {"motion": _motion(time_function="pulse", start=2e-5, stop=1e-5)},
+        r"motion\[0\].stop = 1e-05 must be later than its start = 2e-05",
+    ),
+    (
+        "motion region covering no node",
+        {"motion": _motion(region=NOWHERE)},
+        r"motion\[0\].region covers no node of the body",
+    ),
+    (
+        "two motions on y of the same nodes",
+        {"motion": _motion(name="a") + _motion(name="b", kind="displacement", value=[0.0])},
+        r"motion\[1\] \('b'\) and motion\[0\] \('a'\) both hold component y",
+    ),
+    (
+        "two motions with one name",
+        {"motion": _motion(name="grip") + _motion(name="grip", components=["x"])},
+        r"motion.name = 'grip' is given to 2 motions",
+    ),
+    (
+        "motion with a uniform initial velocity",
+        {"motion": _motion(), "initial.velocity": [1.0, 0.0]},
+        r"initial.velocity .* cannot be combined with \[\[motion\]\]",
+    ),
+    (
+        "traction without a normal",
+        {"traction": [{"region": RIGHT, "traction": [1e6, 0.0]}]},
+        r"traction\[0\] is missing required key\(s\): normal",
+    ),
+    (
+        'traction normal = "x"',
+        {"traction": [{"region": RIGHT, "traction": [1e6, 0.0], "normal": "x"}]},
+        r"traction\[0\].normal = 'x' is not one of",
+    ),
+    (
+        "traction on no boundary facing -x",
+        {"traction": [{"region": RIGHT, "traction": [1e6, 0.0], "normal": "-x"}]},
+        r"traction\[0\].region holds no boundary of the body facing -x",
+    ),
+    (
+        "traction with 3 components",
+        {"traction": [{"region": RIGHT, "traction": [1.0, 0.0, 0.0], "normal": "+x"}]},
+        r"traction\[0\].traction = .* needs 2 components",
+    ),
+    (
+        "no-fail region covering no node",
+        {"no_fail": [{"region": NOWHERE}]},
+        r"no_fail\[0\].region covers no node of the body",
+    ),
+    (
+        "part velocity with 3 components",
+        {"initial.parts": [{"region": RIGHT, "velocity": [1.0, 0.0, 0.0]}]},
+        r"initial.parts\[0\].velocity = .* needs 2 components",
+    ),
+    (
+        "two parts on the same nodes",
+        {"initial.parts": [{"region": RIGHT, "velocity": [1.0, 0.0]}] * 2},
+        r"initial.parts\[1\].region overlaps an earlier part",
+    ),
+]
+
 CLI_CASES = [
     ("missing scene file", ["run", "{tmp}/nope.toml"], r"scene file .* cannot be read"),
     ("binary scene file", ["run", "{tmp}/binary.toml"], r"scene file .* cannot be read"),
@@ -109,6 +209,11 @@ CLI_CASES = [
 WARNING_CASES = [
     ("horizon = 0.1 at spacing = 0.002 (m = 50)", {"grid.horizon": 0.1}, r"3912 half offsets"),
     ("dt that misses the save times", {"time.dt": 3e-7}, r"the steps miss requested times"),
+    (
+        "preset 'accurate' on a 1.2 mm load band",
+        {"preset": "accurate", "load.0.region.lower": [0.0, 0.0988]},
+        r"preset 'accurate' changes load\[0\]'s total from",
+    ),
 ]
 RUN_CASES = [
     (

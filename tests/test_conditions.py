@@ -29,7 +29,7 @@ def build(d) -> pf.Setup:
 
 def _grip(setup, motion=0):
     m = setup.simulation.motions[motion]
-    return np.asarray(m.mask)
+    return m.full_mask(setup.simulation.lattice.shape)
 
 
 def test_velocity_condition_holds_its_dofs_then_releases():
@@ -217,7 +217,10 @@ def test_run_file_keeps_reactions_no_fail_mask_and_figures(tmp_path):
     assert run.reactions["top"]["kind"] == "velocity" and run.reactions["top"]["components"] == "y"
     assert run.reactions["top"]["force"].shape == (len(run.times), 2)
     assert run.reactions["top"]["force"][-1, 1] > 0 and run.reactions["bottom"]["force"][-1, 1] < 0
-    np.testing.assert_array_equal(run.no_fail, np.asarray(setup.simulation.no_fail))
+    shape = setup.simulation.lattice.shape
+    np.testing.assert_array_equal(
+        run.no_fail, np.asarray(setup.simulation.no_fail.full_mask(shape))
+    )
     assert "no_fail" in (tmp_path / "held.xdmf").read_text()
     import h5py
 

@@ -60,3 +60,32 @@ def test_branching_threshold_example_runs_its_sweeps(tmp_path):
     assert len(table) == 3 and "none" in table[1]
     assert (tmp_path / "branching_threshold_round0.h5").exists()
     assert (tmp_path / "branching_threshold_round0.csv").exists()
+
+
+def test_tension_test_example_finds_the_lattice_modulus(tmp_path):
+    out = _run("tension_test.py", "--out", str(tmp_path))
+    error = float(re.search(r"error ([+-][0-9.]+)%", out).group(1))
+    assert abs(error) < 1.0
+    arrival, transit = (
+        float(x)
+        for x in re.search(r"grip: ([0-9.]+) us; P-wave transit .* ([0-9.]+) us", out).groups()
+    )
+    assert transit <= arrival < 1.2 * transit  # the wave's transit shows in the force record
+    assert float(re.search(r"energy residual: max ([0-9.e+-]+)", out).group(1)) < 1e-5
+    assert (tmp_path / "tension_test.png").exists()
+
+
+def test_kalthoff_winkler_example_grows_cracks_at_a_steep_outward_angle(tmp_path):
+    out = _run("kalthoff_winkler.py", "--spacing", "1e-3", "--out", str(tmp_path))
+    angles = [float(a) for a in re.findall(r"crack at ([0-9.+-]+) deg", out)]
+    assert len(angles) == 2 and all(40 < a < 80 for a in angles)
+    assert abs(angles[0] - angles[1]) < 10  # the two notches mirror each other
+    assert float(re.search(r"energy residual: max ([0-9.e+-]+)", out).group(1)) < 3e-3
+    assert (tmp_path / "kalthoff_winkler.png").exists()
+
+
+def test_glass_impact_example_keeps_its_energy_balance(tmp_path):
+    out = _run("glass_impact.py", "--end", "60e-6", "--out", str(tmp_path))
+    drift = float(re.search(r"max \|K \+ E \+ D - K\(0\)\| = ([0-9.e+-]+)", out).group(1))
+    assert drift < 1e-2
+    assert float(re.search(r"D / K\(0\) = ([0-9.]+)", out).group(1)) > 0.05  # it breaks

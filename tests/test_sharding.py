@@ -40,6 +40,20 @@ for precision in ("float64", "float32"):
                       for k in ("damage", "W", "Z"))
         out[f"grid {precision} {n}"] = dict(same=same, energy_rel=rel, derived_rel=derived,
                                             broken=int((~np.asarray(ref.state.intact)).sum()))
+held = pf.Scene.from_toml("held_plate.toml").build()  # motions, traction, no-fail
+ref = pf.solve(held)
+for n in (2, 4):
+    sol = pf.solve(held, devices=n)
+    out[f"held {n}"] = dict(
+        same={f: bool(np.array_equal(np.asarray(getattr(sol.state, f)),
+                                     np.asarray(getattr(ref.state, f))))
+              for f in ("u", "v", "a", "intact")},
+        reactions=max(float(np.max(np.abs(sol.reactions[k]["force"] - ref.reactions[k]["force"])
+                                    / np.max(np.abs(ref.reactions[k]["force"]))))
+                      for k in ref.reactions),
+        broken=int((~np.asarray(ref.state.intact)
+                    & np.asarray(held.simulation.lattice.intact0)).sum()),
+    )
 try:
     pf.solve(load_scene("small").build(), devices=3)
 except pf.SceneError as exc:
@@ -86,6 +100,13 @@ def test_grid_split_along_x_is_bit_identical(result, precision, n):
     tol = 1e-12 if precision == "float64" else 2e-6
     assert r["energy_rel"] < tol
     assert r["derived_rel"] < (1e-12 if precision == "float64" else 1e-6)
+
+
+@pytest.mark.parametrize("n", [2, 4])
+def test_held_pushed_plate_split_along_x_is_bit_identical(result, n):
+    r = result[f"held {n}"]
+    assert r["broken"] > 0 and all(r["same"].values()), r
+    assert r["reactions"] < 2e-6  # sums over the held nodes: the order of summation
 
 
 def test_a_grid_that_does_not_split_evenly_is_refused(result):

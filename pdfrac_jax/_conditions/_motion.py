@@ -5,7 +5,9 @@ Where it enters velocity Verlet (step n, t -> t + dt; `a` holds the free acceler
   1. v_half = v + dt/2 a; on a velocity condition's dofs v_half = V(t + dt/2) (the
      midpoint value: u then moves by the exact integral of a linear V);
      on a displacement condition's dofs v_half = (U(t + dt) - u) / dt;
-  2. u' = u + dt v_half (a displacement condition's dofs then set to U(t + dt) exactly);
+  2. u' = u + dt v_half (a displacement condition's dofs then set to U(t + dt) exactly;
+     the code writes the held u' directly, on the condition's box, and never stores
+     v_half: a held v_half would cost a pass over the grid per step);
   3. bonds, forces, a' = (f(u') + b(t + dt)) / rho everywhere;
   4. v' = v_half + dt/2 a'; on a velocity condition's dofs v' = V(t + dt), on a
      displacement condition's dofs v' = v_half.
@@ -22,10 +24,12 @@ residual stays at the level of a body-force run's.
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Bool, Float
 
 from .._errors import SceneError
 from .._loads import AbstractTimeFunction, ConstantInTime
+from ._box import bounding_box, embed, put, window
 
 KINDS = ("displacement", "velocity")
 AXES = ("x", "y", "z")
@@ -34,23 +38,53 @@ AXES = ("x", "y", "z")
 class PrescribedMotion(eqx.Module):
     """A displacement (m) or velocity (m/s) imposed on the nodes of a region.
 
-    kind: "displacement" or "velocity" (static); components: the axes held, indices
-    into (x, y, z) (static); mask: the nodes held [*grid] (material nodes of the region);
-    values: the prescribed value of each held component at each node, before the time
-    factor, [n_components, *grid] (m or m/s; a uniform grip holds one number
-    everywhere, a rotation or shear a linear profile of the reference position);
-    time_function: the factor f(t); release: the time (s) from which the components
-    are free again (inf: never); name: how the run file and figures call it (static).
-    The prescribed value at node x and time t is values[c, x] f(t).
+    Build it with `PrescribedMotion(kind, components, mask, values, time_function,
+    release, name=...)`: kind "displacement" or "velocity"; components, the axes held
+    (indices into x, y, z); mask, the nodes held [*grid] (host booleans: material nodes
+    of the region); values, the prescribed value of each held component at each node
+    before the time factor, [n_components, *grid] (m or m/s; a grip holds one number, a
+    rotation or shear a linear profile of the reference position); time_function, the
+    factor f(t); release, the time (s) from which the components are free again (inf:
+    never); name, how the run file and figures call it. The value at node x and time t
+    is values[c, x] f(t).
+
+    Stored on the bounding box of the mask only (`box`, static; `mask` and `values`
+    cropped to it), so a grip costs its band per step, not the grid.
     """
 
     kind: str = eqx.field(static=True)
     components: tuple[int, ...] = eqx.field(static=True)
-    mask: Bool[Array, "*grid"]
-    values: Float[Array, "n_components *grid"]
-    time_function: AbstractTimeFunction = ConstantInTime()
-    release: Float[Array, ""] = eqx.field(default_factory=lambda: jnp.asarray(jnp.inf))
-    name: str = eqx.field(static=True, default="", kw_only=True)
+    box: tuple[tuple[int, int], ...] = eqx.field(static=True)
+    mask: Bool[Array, "*box"]
+    values: Float[Array, "n_components *box"]
+    time_function: AbstractTimeFunction
+    release: Float[Array, ""]
+    name: str = eqx.field(static=True)
+
+    def __init__(
+        self,
+        kind: str,
+        components,
+        mask,
+        values,
+        time_function: AbstractTimeFunction | None = None,
+        release=float("inf"),
+        *,
+        name: str = "",
+        box=None,
+    ):
+        self.kind = kind
+        self.components = tuple(int(c) for c in components)
+        self.name = name
+        if box is None:  # full-grid mask and values: crop them to the mask's box
+            box = bounding_box(mask)
+            values = jnp.asarray(values)[window(box, 1)]
+            mask = jnp.asarray(np.asarray(mask, bool)[window(box)])
+        self.box = tuple((int(a), int(b)) for a, b in box)
+        self.mask = jnp.asarray(mask)
+        self.values = jnp.asarray(values)
+        self.time_function = ConstantInTime() if time_function is None else time_function
+        self.release = jnp.asarray(release)
 
     def __check_init__(self):
         if self.kind not in KINDS:
@@ -65,17 +99,44 @@ class PrescribedMotion(eqx.Module):
                 f"row per held component ({len(self.components)}), then the grid."
             )
 
+    def full_mask(self, shape) -> np.ndarray:
+        """The held nodes on the whole grid (host booleans)."""
+        out = np.zeros(shape, bool)
+        out[window(self.box)] = np.asarray(self.mask)
+        return out
+
+    def on_grid(self, shape) -> "PrescribedMotion":
+        """The same condition stored on the whole grid (for a grid split over devices,
+        whose slabs each hold their own part of it)."""
+        mask = embed(self.mask, self.box, shape, fill=False)
+        return self.reboxed(mask, embed(self.values, self.box, shape, lead=1))
+
+    def reboxed(self, mask, values) -> "PrescribedMotion":
+        """The condition with these arrays, its box their whole extent (a slab's part
+        of a whole-grid condition inside `shard_map`)."""
+        whole = tuple((0, n) for n in mask.shape)
+        return PrescribedMotion(
+            self.kind,
+            self.components,
+            mask,
+            values,
+            self.time_function,
+            self.release,
+            name=self.name,
+            box=whole,
+        )
+
     def active(self, t) -> Array:
         """Whether the condition holds during a step that starts at t (s)."""
         return t < self.release.astype(t.dtype)
 
     def value(self, c: int, t) -> Array:
-        """The prescribed value of held component number c (its row) at time t, [*grid],
+        """The prescribed value of held component number c (its row) at time t, [*box],
         in the precision of t (the run's)."""
         return self.values[c].astype(t.dtype) * self.time_function(t).astype(t.dtype)
 
     def held_acceleration(self, c: int, state, dt) -> Array:
-        """The acceleration (m/s^2, [*grid]) of the held component number c in the half
+        """The acceleration (m/s^2, [*box]) of the held component number c in the half
         kick that ends at the state: 2 (V(t) - V(t - dt/2)) / dt for a velocity
         condition, 0 for a displacement one; at the first state (step 0) the half kick
         that starts there: 2 (v_half - v) / dt, v_half = V(dt/2) or (U(dt) - u) / dt."""
@@ -86,8 +147,8 @@ class PrescribedMotion(eqx.Module):
             v_half = self.value(c, t + 0.5 * dt)
         else:
             later = jnp.zeros(self.values.shape[1:], t.dtype)
-            v_half = (self.value(c, t + dt) - state.u[axis]) * (1.0 / dt)
-        if_first = (v_half - state.v[axis]) * (2.0 / dt)
+            v_half = (self.value(c, t + dt) - state.u[axis][window(self.box)]) * (1.0 / dt)
+        if_first = (v_half - state.v[axis][window(self.box)]) * (2.0 / dt)
         return jnp.where(state.step == 0, if_first, later)
 
     def scaled(self, length, time) -> "PrescribedMotion":
@@ -102,6 +163,7 @@ class PrescribedMotion(eqx.Module):
             self.time_function.scaled(time),
             self.release / time,
             name=self.name,
+            box=self.box,
         )
 
 
@@ -109,62 +171,80 @@ def _held(motion: PrescribedMotion, t) -> Array:
     return motion.mask & motion.active(t)
 
 
-def hold_half_step(motions, u, v_half, t, dt):
-    """Step 1: v_half on the held dofs (a [d, *grid] field returned)."""
-    rows = list(v_half)
+def _hold(field, motion, c, held, target):
+    """field with component c of the motion's box set to target where held."""
+    w = window(motion.box)
+    part = jnp.where(held, target.astype(field.dtype), field[c][w])
+    return put(field, ((c, c + 1),) + motion.box, part[None])
+
+
+def _half_step_velocity(m, row, c, u_old, t, dt):
+    """v_half of a held component on the motion's box: V(t + dt/2), or (U(t + dt) - u) /
+    dt for a displacement condition."""
+    if m.kind == "velocity":
+        return m.value(row, t + 0.5 * dt)
+    return (m.value(row, t + dt) - u_old[c][window(m.box)]) * (1.0 / dt)
+
+
+def hold_positions(motions, u_old, u_new, t, dt):
+    """Steps 1-2 on the held dofs: u' = u + dt v_half with the held v_half (a
+    displacement condition's dofs set to U(t + dt) exactly). Only u' (which the step
+    keeps anyway) is written, on each motion's box: the free v_half stays a fused
+    expression."""
+    for m in motions:
+        held = _held(m, t)
+        for row, c in enumerate(m.components):
+            if m.kind == "displacement":
+                target = m.value(row, t + dt)
+            else:
+                target = u_old[c][window(m.box)] + dt * m.value(row, t + 0.5 * dt)
+            u_new = _hold(u_new, m, c, held, target)
+    return u_new
+
+
+def hold_velocities(motions, u_old, v_new, t, dt):
+    """Step 4 on the held dofs: v' = V(t + dt), or the held v_half for a displacement
+    condition."""
     for m in motions:
         held = _held(m, t)
         for row, c in enumerate(m.components):
             if m.kind == "velocity":
-                target = m.value(row, t + 0.5 * dt)
+                target = m.value(row, t + dt)
             else:
-                target = (m.value(row, t + dt) - u[c]) * (1.0 / dt)
-            rows[c] = jnp.where(held, target.astype(v_half.dtype), rows[c])
-    return jnp.stack(rows)
+                target = _half_step_velocity(m, row, c, u_old, t, dt)
+            v_new = _hold(v_new, m, c, held, target)
+    return v_new
 
 
-def hold_positions(motions, u_new, t, dt):
-    """Step 2: a displacement condition's dofs land on U(t + dt) exactly."""
-    if all(m.kind != "displacement" for m in motions):
-        return u_new
-    rows = list(u_new)
+def hold_start(motions, u, v):
+    """The state at t = 0 on the held dofs: u = U(0) for a displacement condition, v =
+    V(0) for a velocity condition (the other field as given)."""
+    zero = jnp.zeros((), u.dtype)
     for m in motions:
-        if m.kind != "displacement":
-            continue
-        held = _held(m, t)
+        held = _held(m, zero)
         for row, c in enumerate(m.components):
-            rows[c] = jnp.where(held, m.value(row, t + dt).astype(u_new.dtype), rows[c])
-    return jnp.stack(rows)
+            if m.kind == "displacement":
+                u = _hold(u, m, c, held, m.value(row, zero))
+            else:
+                v = _hold(v, m, c, held, m.value(row, zero))
+    return u, v
 
 
-def hold_velocities(motions, v_new, v_half, t, dt):
-    """Step 4: v' on the held dofs."""
-    rows = list(v_new)
+def add_reaction_work(motions, density, volume, v_old, v_new, a_old, a_new, du, t, pending):
+    """`pending` (per node, J/m in 2D) plus the work of the conditions in a step: on each
+    held dof rho/2 (v'^2 - v^2) - rho (a + a')/2 . du, with a = (f + b) / rho the free
+    accelerations before and after the step; each motion adds on its own box only (a
+    dof held by two motions is refused at build)."""
     for m in motions:
-        held = _held(m, t)
-        for row, c in enumerate(m.components):
-            target = m.value(row, t + dt) if m.kind == "velocity" else v_half[c]
-            rows[c] = jnp.where(held, target.astype(v_new.dtype), rows[c])
-    return jnp.stack(rows)
-
-
-def held_mask(motions, t, dim: int, like) -> Array:
-    """[d, *grid]: 1 where a dof is held during the step that starts at t, else 0."""
-    rows = [jnp.zeros(like.shape[1:], like.dtype) for _ in range(dim)]
-    for m in motions:
-        held = _held(m, t).astype(like.dtype)
-        for c in m.components:
-            rows[c] = jnp.maximum(rows[c], held)
-    return jnp.stack(rows)
-
-
-def reaction_work(motions, density, volume, v_old, v_new, a_old, a_new, du, t):
-    """The work of the conditions in a step, per node [*grid] (J/m in 2D): on each held
-    dof rho/2 (v'^2 - v^2) - rho (a + a')/2 . du, with a = (f + b) / rho the free
-    accelerations before and after the step."""
-    mask = held_mask(motions, t, v_old.shape[0], v_old)
-    per_dof = mask * (0.5 * (v_new * v_new - v_old * v_old) - 0.5 * (a_old + a_new) * du)
-    return (density * volume) * sum(per_dof[c] for c in range(v_old.shape[0]))
+        w = window(m.box)
+        held = _held(m, t).astype(v_old.dtype)
+        part = sum(
+            0.5 * (v_new[c][w] * v_new[c][w] - v_old[c][w] * v_old[c][w])
+            - 0.5 * (a_old[c][w] + a_new[c][w]) * du[c][w]
+            for c in m.components
+        )
+        pending = put(pending, m.box, pending[w] + (density * volume) * held * part)
+    return pending
 
 
 def reactions(sim, state) -> dict[str, Array]:
@@ -182,24 +262,22 @@ def reactions(sim, state) -> dict[str, Array]:
     t_start = (state.step - 1).astype(sim.dt.dtype) * sim.dt  # as the step computed it
     forces, displacements = [], []
     for m in sim.motions:
+        w = window(m.box)
         held = (m.mask & m.active(t_start)).astype(dtype)
         count = jnp.maximum(jnp.sum(m.mask.astype(dtype)), 1.0)
         force = [jnp.zeros((), dtype)] * dim
         for row, c in enumerate(m.components):
             a_held = m.held_acceleration(row, state, sim.dt).astype(dtype)
-            density_of_force = rho * (a_held - state.a[c])
-            force[c] = volume * jnp.sum(held * density_of_force)
+            force[c] = volume * jnp.sum(held * rho * (a_held - state.a[c][w]))
         forces.append(jnp.stack(force))
         displacements.append(
-            jnp.stack([jnp.sum(jnp.where(m.mask, u[c], 0.0)) / count for c in range(dim)])
+            jnp.stack([jnp.sum(jnp.where(m.mask, u[c][w], 0.0)) / count for c in range(dim)])
         )
     return dict(force=jnp.stack(forces), displacement=jnp.stack(displacements))
 
 
 def check_overlaps(motions, names=None) -> None:
     """Two conditions on the same component of a node are refused, naming both."""
-    import numpy as np
-
     names = names or [m.name or f"motion[{i}]" for i, m in enumerate(motions)]
     for i, a in enumerate(motions):
         for j in range(i):
@@ -207,7 +285,8 @@ def check_overlaps(motions, names=None) -> None:
             shared = set(a.components) & set(b.components)
             if not shared:
                 continue
-            both = np.asarray(a.mask) & np.asarray(b.mask)
+            shape = tuple(max(x[1], y[1]) for x, y in zip(a.box, b.box, strict=True))
+            both = a.full_mask(shape) & b.full_mask(shape)
             if both.any():
                 axes = ", ".join(AXES[c] for c in sorted(shared))
                 raise SceneError(

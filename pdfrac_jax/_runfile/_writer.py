@@ -221,7 +221,9 @@ REACTION_UNITS = {"force": "N/m", "displacement": "m"}  # 2D: force per unit thi
 
 def condition_layout(sim) -> dict:
     """What the run file records of a Simulation's conditions (see H5Writer.create)."""
-    no_fail = None if sim.no_fail is None else np.asarray(sim.no_fail)
+    no_fail = None
+    if sim.no_fail is not None:
+        no_fail = np.asarray(sim.no_fail.full_mask(sim.lattice.shape))
     return dict(
         motions=[(m.name, m.kind, "".join(AXES[c] for c in m.components)) for m in sim.motions],
         no_fail=no_fail,

@@ -307,12 +307,14 @@ def crack_angle(
     *,
     r_min: float,
     r_max: float,
-    threshold: float = CRACK_THRESHOLD,
+    threshold: float = 0.2,
     behind: float = 100.0,
 ) -> dict:
     """The direction of the crack that leaves a notch tip, from a damage field [nx, ny].
 
-    The crack is the set of cracked nodes (damage > threshold) not behind the tip (more
+    The crack is the set of cracked nodes (damage > threshold; 0.2 by default, below
+    CRACK_THRESHOLD: beside a crack at 45 degrees to the grid a node loses only ~0.28 of
+    its bond weight at m = 3) not behind the tip (more
     than `behind` degrees from +x: the notch's own cut) and linked to it through cracked
     nodes at most two grid steps apart, from those within r_min of it; its nodes
     r_min..r_max (m) from the tip give the direction (their distance-weighted mean).

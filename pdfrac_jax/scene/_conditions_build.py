@@ -3,7 +3,13 @@
 import jax.numpy as jnp
 import numpy as np
 
-from .._conditions import PrescribedMotion, boundary_measure, check_overlaps, traction_field
+from .._conditions import (
+    NoFailRegion,
+    PrescribedMotion,
+    boundary_measure,
+    check_overlaps,
+    traction_field,
+)
 from .._loads import BodyForce
 from ._specs import require
 
@@ -30,7 +36,7 @@ def build_motions(specs, points, material, dtype) -> tuple[PrescribedMotion, ...
             PrescribedMotion(
                 spec.kind,
                 spec.axes(dim),
-                jnp.asarray(mask),
+                mask,
                 jnp.asarray(spec.values(points, dim), dtype),
                 spec.build_time_function(),
                 jnp.asarray(np.inf if spec.release is None else spec.release, dtype),
@@ -64,7 +70,7 @@ def build_no_fail(specs, points, material):
     no_fail = np.zeros(material.shape, bool)
     for i, spec in enumerate(specs):
         no_fail |= region_nodes(spec.region, points, material, f"no_fail[{i}]")
-    return jnp.asarray(no_fail)
+    return NoFailRegion(no_fail)
 
 
 def part_velocities(initial, points, material) -> np.ndarray:

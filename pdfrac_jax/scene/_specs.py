@@ -179,7 +179,7 @@ def check_time_keys(spec, path: str) -> None:
     if spec.time_function in ("pulse", "step") and spec.stop is not None:
         require(
             spec.stop > spec.start,
-            f"{path}.stop = {spec.stop!r} must be later than {path}.start = {spec.start!r} (s).",
+            f"{path}.stop = {spec.stop!r} must be later than its start = {spec.start!r} (s).",
         )
     build_time_function(spec, path)
 
