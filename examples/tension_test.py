@@ -165,13 +165,14 @@ def main(argv=None):
         os.makedirs(args.out, exist_ok=True)
     sol = pf.solve(setup, output=output, overwrite=True, keep_frames=True)
     result = measure(setup, sol)
-    print(f"{scene.title}: {setup.simulation.lattice.shape} nodes, {setup.n_steps} steps, ")
-    print(f"  wall {sol.wall_time:.1f} s ({sol.ms_per_step:.2f} ms/step)")
+    print(
+        f"{scene.title}: {setup.simulation.lattice.shape} nodes, {setup.n_steps} steps, "
+        f"wall {sol.wall_time:.1f} s ({sol.ms_per_step:.2f} ms/step)"
+    )
     print(
         f"Young's modulus: measured {result['modulus'] / 1e9:.3f} GPa, lattice E_x "
         f"{result['lattice_modulus'] / 1e9:.3f} GPa, error {100 * result['error']:+.2f}% "
-        f"(the lattice's isotropic-pair E: {result['isotropic_modulus'] / 1e9:.3f} GPa; "
-        "target 72)"
+        f"(the lattice's isotropic-pair E: {result['isotropic_modulus'] / 1e9:.3f} GPa)"
     )
     print(
         f"first arrival at the fixed grip: {result['arrival'] * 1e6:.1f} us; P-wave transit "

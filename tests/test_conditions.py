@@ -286,16 +286,22 @@ def test_gradients_with_respect_to_grip_displacement_and_impact_speed():
         s = eqx.tree_at(lambda s: s.simulation.motions[1].values, setup, grip * scale)
         state = pf.initial_state(s.simulation, velocity=v0 * speed)
         obs = pf.observe(
-            s, {"R": pf.Reaction("top"), "u": probe}, every=20, n_steps=60, state=state
+            s,
+            {"R": pf.Reaction("top"), "u": probe},
+            every=20,
+            n_steps=60,
+            state=state,
+            checkpoint_steps=False,  # a smaller program to compile; memory is no issue here
         )
         return obs["R"][-1, 1] + 1e10 * obs["u"][-1, 0, 0]  # N/m, and 1e10 N/m^2 x m
 
     x = jnp.asarray([1.0, 1.0])
-    grad = np.asarray(jax.grad(observed)(x))
+    grad = np.asarray(jax.jit(jax.grad(observed))(x))  # one compiled program each
+    forward = jax.jit(observed)
     for i, step in enumerate((1e-5, 1e-5)):
         e = np.zeros(2)
         e[i] = step
-        fd = (float(observed(x + e)) - float(observed(x - e))) / (2 * step)
+        fd = (float(forward(x + e)) - float(forward(x - e))) / (2 * step)
         assert grad[i] != 0 and abs(grad[i] / fd - 1) < 1e-5
 
 

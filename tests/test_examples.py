@@ -63,7 +63,7 @@ def test_branching_threshold_example_runs_its_sweeps(tmp_path):
 
 
 def test_tension_test_example_finds_the_lattice_modulus(tmp_path):
-    out = _run("tension_test.py", "--out", str(tmp_path))
+    out = _run("tension_test.py", "--transits", "8", "--out", str(tmp_path))
     error = float(re.search(r"error ([+-][0-9.]+)%", out).group(1))
     assert abs(error) < 1.0
     arrival, transit = (

@@ -95,7 +95,9 @@ class Scene(Spec):
             segment = Segment(crack.start, crack.end)
             segment.check_inside(shape, h, f"precrack[{i}]")
             length = float(np.linalg.norm(np.subtract(crack.end, crack.start)))
-            along = np.linspace(0.0, 1.0, max(2, int(np.ceil(4 * length / h)) + 1))[:, None]
+            # Samples every h/4 (capped: a spacing fuzzed to 1e-261 must not allocate).
+            samples = min(100_000, max(2, int(np.ceil(min(4 * length / h, 1e6))) + 1))
+            along = np.linspace(0.0, 1.0, samples)[:, None]
             points = np.asarray(crack.start) + along * np.subtract(crack.end, crack.start)
             require(
                 bool(np.any(shape.contains(points))),
