@@ -1,7 +1,10 @@
 """Scenes that are held, pushed and struck: prescribed motion and its reactions, no-fail
 regions, tractions and initial velocities of parts, through every workflow."""
 
+import os
 import pathlib
+import shutil
+import subprocess
 import warnings
 
 import equinox as eqx
@@ -346,3 +349,37 @@ def test_prescribed_motion_in_python_refuses_what_it_cannot_hold():
             frame_velocity=jnp.ones(2, jnp.float32),
             motions=(m,),
         )
+
+
+@pytest.mark.skipif(shutil.which("pvbatch") is None, reason="ParaView (pvbatch) is not installed")
+@pytest.mark.parametrize("reader", ["XDMFReader", "Xdmf3ReaderS"])
+def test_paraview_shows_the_no_fail_mask(tmp_path, reader):
+    out = tmp_path / "held.h5"
+    d = held("float32")
+    d["time"]["end"] = 20e-6
+    setup = build(d)
+    pf.solve(setup, output=str(out))
+    names = "FileNames" if reader == "XDMFReader" else "FileName"
+    script = tmp_path / "read.py"
+    script.write_text(
+        "from paraview.simple import *\n"
+        f"r = {reader}({names}=[{str(tmp_path / 'held.xdmf')!r}])\n"
+        "r.UpdatePipelineInformation()\n"
+        "r.UpdatePipeline(r.TimestepValues[-1])\n"
+        "from paraview import servermanager as sm\n"
+        "data = sm.Fetch(r)\n"
+        "block = data.GetBlock(0) if data.IsA('vtkMultiBlockDataSet') else data\n"
+        "arr = block.GetPointData().GetArray('no_fail')\n"
+        "print('NOFAIL', sum(arr.GetValue(i) for i in range(arr.GetNumberOfTuples())))\n"
+    )
+    command = ["pvbatch", str(script)]
+    if shutil.which("xvfb-run") and not os.environ.get("DISPLAY"):
+        command = ["xvfb-run", "-a", *command]
+    for _ in range(3):  # xvfb-run's server is sometimes not up yet under load
+        done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+        text = done.stdout + done.stderr
+        if "bad X server connection" not in text:
+            break
+    assert done.returncode == 0 and "HDF5-DIAG" not in text and "Error" not in text, text
+    count = int(float(next(x for x in text.splitlines() if x.startswith("NOFAIL")).split()[1]))
+    assert count == int(np.asarray(setup.simulation.no_fail.mask).sum()) > 0

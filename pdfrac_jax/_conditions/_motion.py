@@ -186,48 +186,54 @@ def _half_step_velocity(m, row, c, u_old, t, dt):
     return (m.value(row, t + dt) - u_old[c][window(m.box)]) * (1.0 / dt)
 
 
+def _hold_each(motions, field, t, target):
+    """field with every held component set, on each motion's box, to target(m, row, c)
+    (None: that motion leaves the field alone)."""
+    for m in motions:
+        held = _held(m, t)
+        for row, c in enumerate(m.components):
+            value = target(m, row, c)
+            if value is not None:
+                field = _hold(field, m, c, held, value)
+    return field
+
+
 def hold_positions(motions, u_old, u_new, t, dt):
     """Steps 1-2 on the held dofs: u' = u + dt v_half with the held v_half (a
     displacement condition's dofs set to U(t + dt) exactly). Only u' (which the step
     keeps anyway) is written, on each motion's box: the free v_half stays a fused
     expression."""
-    for m in motions:
-        held = _held(m, t)
-        for row, c in enumerate(m.components):
-            if m.kind == "displacement":
-                target = m.value(row, t + dt)
-            else:
-                target = u_old[c][window(m.box)] + dt * m.value(row, t + 0.5 * dt)
-            u_new = _hold(u_new, m, c, held, target)
-    return u_new
+
+    def target(m, row, c):
+        if m.kind == "displacement":
+            return m.value(row, t + dt)
+        return u_old[c][window(m.box)] + dt * m.value(row, t + 0.5 * dt)
+
+    return _hold_each(motions, u_new, t, target)
 
 
 def hold_velocities(motions, u_old, v_new, t, dt):
     """Step 4 on the held dofs: v' = V(t + dt), or the held v_half for a displacement
     condition."""
-    for m in motions:
-        held = _held(m, t)
-        for row, c in enumerate(m.components):
-            if m.kind == "velocity":
-                target = m.value(row, t + dt)
-            else:
-                target = _half_step_velocity(m, row, c, u_old, t, dt)
-            v_new = _hold(v_new, m, c, held, target)
-    return v_new
+
+    def target(m, row, c):
+        if m.kind == "velocity":
+            return m.value(row, t + dt)
+        return _half_step_velocity(m, row, c, u_old, t, dt)
+
+    return _hold_each(motions, v_new, t, target)
 
 
 def hold_start(motions, u, v):
     """The state at t = 0 on the held dofs: u = U(0) for a displacement condition, v =
     V(0) for a velocity condition (the other field as given)."""
     zero = jnp.zeros((), u.dtype)
-    for m in motions:
-        held = _held(m, zero)
-        for row, c in enumerate(m.components):
-            if m.kind == "displacement":
-                u = _hold(u, m, c, held, m.value(row, zero))
-            else:
-                v = _hold(v, m, c, held, m.value(row, zero))
-    return u, v
+
+    def of_kind(kind):
+        return lambda m, row, c: m.value(row, zero) if m.kind == kind else None
+
+    u = _hold_each(motions, u, zero, of_kind("displacement"))
+    return u, _hold_each(motions, v, zero, of_kind("velocity"))
 
 
 def add_reaction_work(motions, density, volume, v_old, v_new, a_old, a_new, du, t, pending):

@@ -31,6 +31,9 @@ KEY_UNITS = {
     "upper": "m",
     "center": "m",
     "radius": "m",
+    "traction": "N/m^2",
+    "release": "s",
+    "reference": "m",
 }
 
 
