@@ -383,3 +383,30 @@ def test_paraview_shows_the_no_fail_mask(tmp_path, reader):
     assert done.returncode == 0 and "HDF5-DIAG" not in text and "Error" not in text, text
     count = int(float(next(x for x in text.splitlines() if x.startswith("NOFAIL")).split()[1]))
     assert count == int(np.asarray(setup.simulation.no_fail.mask).sum()) > 0
+
+
+def test_a_linear_profile_and_a_user_time_function_drive_the_held_nodes():
+    # A shear of the top band, u_x = 1e-4 (y - 0.05) f(t), with f a user function of t.
+    d = held()
+    d.pop("traction")
+    d["motion"][1] = dict(
+        d["motion"][1],
+        kind="displacement",
+        components=["x"],
+        value=[0.0],
+        gradient=[[0.0, 1e-4]],
+        reference=[0.0, 0.05],
+    )
+    setup = build(d)
+    sim = setup.simulation
+    top = sim.motions[1]
+    f = pf.UserTimeFunction(lambda t: jnp.sin(2 * jnp.pi * t / 80e-6))
+    sim = eqx.tree_at(lambda s: s.motions[1].time_function, sim, f)
+    state = pf.advance(sim, setup.state, 37)
+    grip = top.full_mask(sim.lattice.shape)
+    y = setup.points[..., 1][grip]
+    t = float(state.time)
+    expected = 1e-4 * (y - 0.05) * np.sin(2 * np.pi * t / 80e-6)
+    np.testing.assert_allclose(np.asarray(state.u)[0][grip], expected, rtol=1e-12, atol=1e-22)
+    # y of the top band is free: it moves with the plate, not with the condition.
+    assert np.any(np.asarray(state.u)[1][grip] != 0.0)
