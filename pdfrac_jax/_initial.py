@@ -39,8 +39,9 @@ def initial_state(
 
     Returns:
         The State. Bonds already past the degradation threshold at t = 0 are failed by
-        the law's first update, and their energy is excluded from the reference energy
-        (they never held it).
+        the law's first update (except those of a no-fail region), and their energy is
+        excluded from the reference energy (they never held it). Dofs held by a
+        prescribed motion start on it: u = U(0) or v = V(0).
 
     Raises:
         ValueError: u0 or v0 of the wrong shape.

@@ -85,9 +85,10 @@ def step(sim: Simulation, state: State) -> State:
     External work: V sum (b(t) + b(t + dt))/2 . (u' - u), exact for piecewise-constant b.
     Both are added per node into the state's pending arrays (`advance` folds them into the
     totals); the step itself reduces nothing and does not check finiteness (`fold` does).
-    Prescribed motion overrides v_half (before u moves), u' and v' on its dofs, and adds
-    its work to the external work (the order and the work: `_conditions._motion`);
-    unbreakable bonds keep their state through the law's update.
+    Prescribed motion sets u' and v' on its dofs as its held v_half and v' give them,
+    and adds its work to the external work (the order and the work:
+    `_conditions._motion`); bonds of a no-fail region keep their state through the
+    law's update.
     """
     model, lattice, dt = sim.model, sim.lattice, sim.dt
     law = model.degradation
