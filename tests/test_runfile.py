@@ -98,7 +98,7 @@ def test_kill_at_random_moments_then_resume_is_bit_identical(long_run, tmp_path)
             n = len(run.times)
             frames_left.append(n)
             assert ref["time"][:n].tobytes() == run.times.tobytes()
-            n_damage = len(run.field_times["damage"])
+            n_damage = len(run.fields["damage"])
             with h5py.File(out, "r") as f:
                 values = f["fields/damage/values"][:n_damage]
             assert values.tobytes() == ref["fields/damage/values"][:n_damage].tobytes()

@@ -49,7 +49,9 @@ def read_run(path: str) -> RunData:
         fields, field_times = {}, {}
         n_frames = f["time"].shape[0]
         for name, group in f["fields"].items():
-            n = min(group["values"].shape[0], group["time"].shape[0])
+            n = _readable_rows(
+                group["values"], min(group["values"].shape[0], group["time"].shape[0])
+            )
             fields[name] = from_file_layout(name, group["values"][:n])
             field_times[name] = group["time"][:n]
         return RunData(
@@ -65,6 +67,19 @@ def read_run(path: str) -> RunData:
             reactions=_reactions(f, n_frames),
             no_fail=f["grid/no_fail"][:].T.astype(bool) if "grid/no_fail" in f else None,
         )
+
+
+def _readable_rows(ds: h5py.Dataset, n: int) -> int:
+    """How many of the first n rows of a field can be read: a kill between growing a
+    dataset and the frame's flush can leave its newest row's extent on disk without its
+    chunk (HDF5 evicts metadata when it likes), and that row was never written."""
+    while n > 0:
+        try:
+            ds[n - 1]
+            return n
+        except OSError:
+            n -= 1
+    return n
 
 
 def _reactions(f: h5py.File, n_frames: int) -> dict:
