@@ -75,6 +75,16 @@ SCENE_CASES = [
         {"grid.spacing": 2e-6, "grid.horizon": 6e-6},
         r"this scene needs about .* GiB .* more than the .* GiB this machine has",
     ),
+    (
+        "a million frames (every = 1e-6 over 1 s)",
+        {"time.end": 1.0, "output.every": 1e-6},
+        r"output.every = 1e-06 saves \d+ frames over time.end = 1 s, more than the 100000",
+    ),
+    (
+        "time.end = 1e4 s (4e10 steps)",
+        {"time.end": 1e4},
+        r"time.end = 10000 s takes \d+ steps of dt = .*, more than the 2147483647",
+    ),
     ('precision = "float16"', {"precision": "float16"}, r"precision = 'float16' is not one of"),
     ('degradation = "instant"', {"model.degradation": "instant"}, r"Did you mean 'instant_break'"),
 ]

@@ -28,7 +28,7 @@ from ._conditions_build import (
     region_nodes,
 )
 from ._presets import PRESETS, apply_preset, preset_load_changes
-from ._schedule import OutputSpec
+from ._schedule import OutputSpec, check_counts
 from ._schema import Spec, check_choice
 from ._size import check_size
 from ._specs import (
@@ -294,6 +294,13 @@ class Scene(Spec):
         model = self._model(lattice.dim, dtype)
         dt_limit = float(stable_time_step(model, lattice))
         dt = self._time_step(dt_limit)
+        n_steps = int(np.ceil(self.time.end / dt - 1e-9))
+        require(
+            n_steps >= 1,
+            f"time.end = {self.time.end:.6g} s is shorter than one time step (dt = {dt:.4g} s): "
+            "the run would take no step; give time.end >= dt.",
+        )
+        check_counts(self, dt, n_steps)  # before any save schedule is built
         points = lattice.node_points()
         material = np.asarray(lattice.material)
         loads = []
@@ -327,12 +334,6 @@ class Scene(Spec):
         # float32 run (a vmapped sweep then rounded t / duration differently).
         sim = jax.tree.map(
             lambda x: x.astype(dtype) if jnp.issubdtype(x.dtype, jnp.floating) else x, sim
-        )
-        n_steps = int(np.ceil(self.time.end / dt - 1e-9))
-        require(
-            n_steps >= 1,
-            f"time.end = {self.time.end:.6g} s is shorter than one time step (dt = {dt:.4g} s): "
-            "the run would take no step; give time.end >= dt.",
         )
         self._warn_inexact_times(dt, n_steps)
         u0, v0 = self._initial_fields(points, material)

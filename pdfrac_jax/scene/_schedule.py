@@ -40,6 +40,42 @@ def _schedule_steps(spec, dt: float, n_steps: int) -> np.ndarray:
     return np.unique(np.concatenate([[0], steps, [n_steps]]))
 
 
+# A run's step counter is an int32 (State.step), and every saved frame is a row of each
+# series, a view in the run file and an entry of the XDMF sidecar: both are bounded.
+MAX_STEPS = 2**31 - 1
+MAX_FRAMES = 100_000
+
+
+def _schedule_count(spec, dt: float, n_steps: int) -> int:
+    """How many frames a schedule saves (an upper bound; t = 0 and the end included),
+    without building its steps."""
+    if spec.times is not None:
+        return len(spec.times) + 2
+    if spec.every is not None:
+        return n_steps // _stride(spec.every, dt) + 2
+    return 2
+
+
+def check_counts(scene, dt: float, n_steps: int) -> None:
+    """Refuse, in one line naming the key and the count, a run of more steps than the
+    step counter holds or more frames than a run file keeps."""
+    require(
+        n_steps <= MAX_STEPS,
+        f"time.end = {scene.time.end:.6g} s takes {n_steps} steps of dt = {dt:.4g} s, more "
+        f"than the {MAX_STEPS} a run counts; shorten time.end or coarsen the grid.",
+    )
+    for spec in (scene.output, *scene.output.extra):
+        count = _schedule_count(spec, dt, n_steps)
+        key = f"{spec.section}.every" if spec.every is not None else f"{spec.section}.times"
+        value = spec.every if spec.every is not None else f"[{len(spec.times or ())} times]"
+        require(
+            count <= MAX_FRAMES,
+            f"{key} = {value} saves {count} frames over time.end = {scene.time.end:.6g} s, "
+            f"more than the {MAX_FRAMES} a run file keeps; save every "
+            f"{scene.time.end / (MAX_FRAMES - 2):.3g} s or more.",
+        )
+
+
 def _schedule_misses(spec, dt: float) -> list[str]:
     """The requested save times (or period) that steps of dt cannot hit, with the ones
     used instead (the same rounding as `_schedule_steps`)."""
