@@ -81,7 +81,7 @@ SCENE_CASES = [
         r"output.every = 1e-06 saves \d+ frames over time.end = 1 s, more than the 100000",
     ),
     (
-        "time.end = 1e4 s (4e10 steps)",
+        "time.end = 1e4 s (2e10 steps)",
         {"time.end": 1e4},
         r"time.end = 10000 s takes \d+ steps of dt = .*, more than the 2147483647",
     ),
