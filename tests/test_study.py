@@ -136,6 +136,13 @@ def test_convergence_orders_are_fitted_slopes():
         row("h (m = 3)", "h = 4 mm", 0.3 / 9, 16e-6, 2e-3),
     ]
     lines = convergence_orders(rows)
-    assert "c_s_error: |error| ~ m^-2.00" in lines[0]
-    assert any("branching_error: |error| ~ h^2.00" in x for x in lines)
+    assert "c_s_error: |error| ~ m^-2.00 (3 points)" in lines[0]
+    assert any("vs the reference h = 1 mm" in x and "branching_error" in x for x in lines)
+    assert any("branching_error: |error| ~ h^2.00 (2 points)" in x for x in lines)
     assert any("tip_rms: |error| ~ h^1.00" in x for x in lines)
+    # The quick study's reference is h = 2 mm (float64, half the dt): no order in h.
+    from pdfrac_jax.study import QUICK_REFERENCE
+
+    quick = convergence_orders(rows, reference=QUICK_REFERENCE)
+    assert not any("~ h^" in x for x in quick)
+    assert any(x.startswith("no order in h: the reference (h = 2 mm, dt = 0.5") for x in quick)

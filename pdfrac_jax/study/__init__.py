@@ -1,5 +1,7 @@
 """Studies of the solver itself: what accuracy costs (`pdfrac study accuracy`)."""
 
+from ._accuracy import QUICK_REFERENCE as QUICK_REFERENCE
+from ._accuracy import REFERENCE as REFERENCE
 from ._accuracy import VARIANTS as VARIANTS
 from ._accuracy import Variant as Variant
 from ._accuracy import accuracy_study as accuracy_study

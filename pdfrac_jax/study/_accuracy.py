@@ -220,7 +220,7 @@ def accuracy_study(*, quick: bool = False, out_dir: str | None = None, stream=No
         )
         rows.append(row)
         say(_line(row))
-    for line in convergence_orders(rows):
+    for line in convergence_orders(rows, reference=reference):
         say(line)
     if out_dir:
         _write(rows, out_dir)
@@ -236,9 +236,11 @@ def _order(x, err) -> float:
     return float(np.polyfit(np.log(x[ok]), np.log(err[ok]), 1)[0])
 
 
-def convergence_orders(rows) -> list[str]:
-    """Orders where a knob converges: the wave errors in m (at fixed eps), and the
-    branching time and tip track in h (at fixed m, against the h = 1 mm reference)."""
+def convergence_orders(rows, *, reference: Variant = REFERENCE) -> list[str]:
+    """Orders where a knob converges: the wave errors in m (at fixed eps: against the
+    nonlocal continuum, whatever the reference), and the branching time and tip track
+    in h (at fixed m, against `reference`: only where it is finer in h than every
+    variant fitted; otherwise a line saying why no order is given)."""
     lines = []
     by_m = [
         (3.0 if r["knob"] == "baseline" else float(r["label"].split()[2]), r)
@@ -249,18 +251,27 @@ def convergence_orders(rows) -> list[str]:
         m = [x for x, _ in by_m]
         for key in ("c_s_error", "c_p_error", "dispersion_2eps_s"):
             p = _order(m, [r[key] for _, r in by_m])
-            lines.append(f"order in m (fixed eps) of {key}: |error| ~ m^{p:.2f}")
+            lines.append(f"order in m (fixed eps) of {key}: |error| ~ m^{p:.2f} ({len(m)} points)")
     by_h = [
         (2e-3 if r["knob"] == "baseline" else float(r["label"].split()[2]) * 1e-3, r)
         for r in rows
         if r["knob"] in ("baseline", "h (m = 3)")
     ]
-    by_h = [(h, r) for h, r in by_h if h > 1.5e-3]  # the reference itself is h = 1 mm
-    if len(by_h) >= 2:
-        h = [x for x, _ in by_h]
+    finer = [(h, r) for h, r in by_h if h > 1.5 * reference.spacing]  # not the reference
+    if by_h and len(finer) < 2:
+        spacings = ", ".join(f"{h * 1e3:g}" for h, _ in sorted(by_h, key=lambda x: x[0]))
+        lines.append(
+            f"no order in h: the reference ({reference.label}) is not finer in h than the "
+            f"variants (h = {spacings} mm); the full study's reference is {REFERENCE.label}"
+        )
+    elif len(finer) >= 2:
+        h = [x for x, _ in finer]
         for key in ("branching_error", "tip_rms"):
-            p = _order(h, [r[key] for _, r in by_h])
-            lines.append(f"order in h (fixed m, vs h = 1 mm) of {key}: |error| ~ h^{p:.2f}")
+            p = _order(h, [r[key] for _, r in finer])
+            lines.append(
+                f"order in h (fixed m, vs the reference {reference.label}) of {key}: "
+                f"|error| ~ h^{p:.2f} ({len(h)} points)"
+            )
     return lines
 
 
