@@ -1,5 +1,6 @@
 """What accuracy costs: presets, the wave errors of a lattice, the study's variants."""
 
+import pathlib
 import subprocess
 import sys
 
@@ -146,3 +147,17 @@ def test_convergence_orders_are_fitted_slopes():
     quick = convergence_orders(rows, reference=QUICK_REFERENCE)
     assert not any("~ h^" in x for x in quick)
     assert any(x.startswith("no order in h: the reference (h = 2 mm, dt = 0.5") for x in quick)
+
+
+def test_the_accuracy_figure_redraws_from_the_studys_table(tmp_path):
+    pytest.importorskip("matplotlib")
+    from pdfrac_jax.study import plot_accuracy, read_rows
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+    rows = read_rows(str(root / "docs" / "accuracy.csv"))
+    assert rows and isinstance(rows[0]["label"], str) and rows[0]["wall_s"] > 0
+    plot_accuracy(rows, str(tmp_path / "accuracy.png"))
+    from matplotlib.image import imread
+
+    image = imread(tmp_path / "accuracy.png")
+    assert image.shape[1] > 1000 and image[..., :3].std() > 0.05

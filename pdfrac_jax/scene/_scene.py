@@ -28,7 +28,7 @@ from ._conditions_build import (
     region_nodes,
 )
 from ._presets import PRESETS, apply_preset, preset_load_changes
-from ._schedule import OutputSpec, check_counts
+from ._schedule import OutputSpec, check_counts, common_period
 from ._schema import Spec, check_choice
 from ._size import check_size
 from ._specs import (
@@ -42,18 +42,6 @@ from ._specs import (
     TimeSpec,
     require,
 )
-
-
-def _common_period(times: list[float], resolution: float = 1e-12) -> float | None:
-    """The largest period (s) of which every time is a whole multiple, on a grid of
-    `resolution`; None when a time is not on that grid."""
-    ticks = []
-    for t in times:
-        q = t / resolution
-        if abs(q - round(q)) > 1e-6 * q:
-            return None
-        ticks.append(round(q))
-    return math.gcd(*ticks) * resolution
 
 
 class Scene(Spec):
@@ -210,7 +198,7 @@ class Scene(Spec):
             # The largest dt <= safety x limit on which the end and every save time fall
             # on a step exactly; when that needs dt below half the safe one, the safe dt.
             safe = t.safety * dt_limit
-            period = _common_period(self._requested_times())
+            period = common_period(self._requested_times())
             if period is not None and period >= 0.5 * safe:
                 return period / math.ceil(period / safe - 1e-9)
             return safe

@@ -1,6 +1,8 @@
 """The save schedules of a scene: [output] and its [[output.extra]] tables, their steps
 for a time step dt, and the requested times that steps cannot hit."""
 
+import math
+
 import numpy as np
 
 from .._fields import FIELDS
@@ -131,3 +133,15 @@ class OutputSpec(Spec):
 
     def missed(self, dt: float) -> list[str]:
         return _schedule_misses(self, dt)
+
+
+def common_period(times: list[float], resolution: float = 1e-12) -> float | None:
+    """The largest period (s) of which every time is a whole multiple, on a grid of
+    `resolution`; None when a time is not on that grid."""
+    ticks = []
+    for t in times:
+        q = t / resolution
+        if abs(q - round(q)) > 1e-6 * q:
+            return None
+        ticks.append(round(q))
+    return math.gcd(*ticks) * resolution

@@ -6,4 +6,6 @@ from ._accuracy import VARIANTS as VARIANTS
 from ._accuracy import Variant as Variant
 from ._accuracy import accuracy_study as accuracy_study
 from ._accuracy import convergence_orders as convergence_orders
+from ._plot import plot_accuracy as plot_accuracy
+from ._plot import read_rows as read_rows
 from ._waves import wave_errors as wave_errors

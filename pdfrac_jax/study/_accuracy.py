@@ -15,6 +15,7 @@ import tempfile
 import numpy as np
 
 from .._child import run_child
+from ._plot import plot_accuracy
 
 _CHILD = r"""
 import json, resource, sys, warnings
@@ -318,29 +319,7 @@ def _write(rows, out_dir):
         for r in rows:
             w.writerow(["" if r[k] is None else r[k] for k in keys])
     try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        import matplotlib  # noqa: F401
     except ImportError:
         return
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
-    for r in rows:
-        if r["cost_only"]:
-            continue
-        err_b = abs(r["branching_error"]) * 1e6 if not math.isnan(r["branching_error"]) else None
-        for ax, value in ((axes[0], err_b), (axes[1], r["tip_rms"] * 1e3)):
-            if value is None or math.isnan(value):
-                continue
-            ax.scatter(r["wall_s"], value)
-            ax.annotate(r["label"].split(" (")[0], (r["wall_s"], value), fontsize=7)
-    axes[0].set_ylabel("|branching time - reference| (us)")
-    axes[1].set_ylabel("tip position RMS vs reference (mm)")
-    for ax in axes:
-        ax.set_xscale("log")
-        ax.set_xlabel("wall time of the 0.3e9 run (s)")
-    fig.suptitle(
-        "What accuracy costs: the seed's plate, each knob against the h = 1 mm run", fontsize=10
-    )
-    fig.tight_layout()
-    fig.savefig(os.path.join(out_dir, "accuracy.png"), dpi=110)
+    plot_accuracy(rows, os.path.join(out_dir, "accuracy.png"))
