@@ -148,6 +148,11 @@ SCENE_CASES += [
         r"motion.name = 'grip' is given to 2 motions",
     ),
     (
+        'a name that an unnamed motion takes ("motion1")',
+        {"motion": _motion(name="motion1") + _motion(components=["x"])},
+        r"motion.name = 'motion1' is given to 2 motions",
+    ),
+    (
         "motion with a uniform initial velocity",
         {"motion": _motion(), "initial.velocity": [1.0, 0.0]},
         r"initial.velocity .* cannot be combined with \[\[motion\]\]",

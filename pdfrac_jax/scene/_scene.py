@@ -100,7 +100,7 @@ class Scene(Spec):
             )
         for i, motion in enumerate(self.motion):
             motion.check_dimension(shape.dimension, f"motion[{i}]")
-        names = [m.name for m in self.motion if m.name]
+        names = [m.name or f"motion{i}" for i, m in enumerate(self.motion)]  # as built
         for name in names:
             require(
                 names.count(name) == 1,
