@@ -29,11 +29,6 @@ def put(x, box, part):
     return lax.dynamic_update_slice(x, part.astype(x.dtype), (0,) * lead + tuple(a for a, _ in box))
 
 
-def grown(box, by: int, shape) -> tuple[tuple[int, int], ...]:
-    """The box grown by `by` on every side, clipped to `shape`."""
-    return tuple((max(0, a - by), min(n, b + by)) for (a, b), n in zip(box, shape, strict=True))
-
-
 def embed(part, box, shape, lead: int = 0, fill=0):
     """A full-grid array ([lead..., *shape]) holding `part` in its box, `fill` elsewhere."""
     import jax.numpy as jnp

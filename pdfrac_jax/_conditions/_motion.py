@@ -16,10 +16,9 @@ dofs move freely. The reaction R (N/m^3) is what the condition adds to f + b so 
 dofs follow it: rho a_held - (f + b), with a_held = 2 (v' - v_half) / dt the acceleration
 of the second half kick (0 for a displacement condition; at t = 0, the first half
 kick's, so that the reactions' time integral is the momentum they put in). Its work
-per step enters the
-external work as rho/2 (v'^2 - v^2) - (F + F')/2 . du per dof (F = f + b), the same
-trapezoid that the free dofs' discrete energy balance follows, so a driven run's energy
-residual stays at the level of a body-force run's.
+per step enters the external work as rho/2 (v'^2 - v^2) - (F + F')/2 . du per dof
+(F = f + b), the same trapezoid that the free dofs' discrete energy balance follows, so
+a driven run's energy residual stays at the level of a body-force run's.
 """
 
 import equinox as eqx
@@ -135,20 +134,26 @@ class PrescribedMotion(eqx.Module):
         in the precision of t (the run's)."""
         return self.values[c].astype(t.dtype) * self.time_function(t).astype(t.dtype)
 
+    def half_step_velocity(self, c: int, u, t, dt) -> Array:
+        """v_half of held component number c on the box in the step that starts at t
+        from u: V(t + dt/2), or (U(t + dt) - u) / dt for a displacement condition."""
+        if self.kind == "velocity":
+            return self.value(c, t + 0.5 * dt)
+        axis = self.components[c]
+        return (self.value(c, t + dt) - u[axis][window(self.box)]) * (1.0 / dt)
+
     def held_acceleration(self, c: int, state, dt) -> Array:
         """The acceleration (m/s^2, [*box]) of the held component number c in the half
         kick that ends at the state: 2 (V(t) - V(t - dt/2)) / dt for a velocity
         condition, 0 for a displacement one; at the first state (step 0) the half kick
-        that starts there: 2 (v_half - v) / dt, v_half = V(dt/2) or (U(dt) - u) / dt."""
+        that starts there: 2 (v_half - v) / dt."""
         t = state.time
-        axis = self.components[c]
         if self.kind == "velocity":
             later = (self.value(c, t) - self.value(c, t - 0.5 * dt)) * (2.0 / dt)
-            v_half = self.value(c, t + 0.5 * dt)
         else:
             later = jnp.zeros(self.values.shape[1:], t.dtype)
-            v_half = (self.value(c, t + dt) - state.u[axis][window(self.box)]) * (1.0 / dt)
-        if_first = (v_half - state.v[axis][window(self.box)]) * (2.0 / dt)
+        v_half = self.half_step_velocity(c, state.u, t, dt)
+        if_first = (v_half - state.v[self.components[c]][window(self.box)]) * (2.0 / dt)
         return jnp.where(state.step == 0, if_first, later)
 
     def scaled(self, length, time) -> "PrescribedMotion":
@@ -178,14 +183,6 @@ def _hold(field, motion, c, held, target):
     return put(field, ((c, c + 1),) + motion.box, part[None])
 
 
-def _half_step_velocity(m, row, c, u_old, t, dt):
-    """v_half of a held component on the motion's box: V(t + dt/2), or (U(t + dt) - u) /
-    dt for a displacement condition."""
-    if m.kind == "velocity":
-        return m.value(row, t + 0.5 * dt)
-    return (m.value(row, t + dt) - u_old[c][window(m.box)]) * (1.0 / dt)
-
-
 def _hold_each(motions, field, t, target):
     """field with every held component set, on each motion's box, to target(m, row, c)
     (None: that motion leaves the field alone)."""
@@ -207,7 +204,7 @@ def hold_positions(motions, u_old, u_new, t, dt):
     def target(m, row, c):
         if m.kind == "displacement":
             return m.value(row, t + dt)
-        return u_old[c][window(m.box)] + dt * m.value(row, t + 0.5 * dt)
+        return u_old[c][window(m.box)] + dt * m.half_step_velocity(row, u_old, t, dt)
 
     return _hold_each(motions, u_new, t, target)
 
@@ -219,7 +216,7 @@ def hold_velocities(motions, u_old, v_new, t, dt):
     def target(m, row, c):
         if m.kind == "velocity":
             return m.value(row, t + dt)
-        return _half_step_velocity(m, row, c, u_old, t, dt)
+        return m.half_step_velocity(row, u_old, t, dt)
 
     return _hold_each(motions, v_new, t, target)
 

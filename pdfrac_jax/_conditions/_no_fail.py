@@ -34,7 +34,12 @@ class NoFailRegion(eqx.Module):
 
     def on_grid(self, shape) -> "NoFailRegion":
         """The same region stored on the whole grid (for a grid split over devices)."""
-        return NoFailRegion(self.full_mask(shape), box=tuple((0, n) for n in shape))
+        return self.reboxed(self.full_mask(shape))
+
+    def reboxed(self, mask) -> "NoFailRegion":
+        """The region with this mask, its box the mask's whole extent (a slab's part of
+        a whole-grid region inside `shard_map`)."""
+        return NoFailRegion(mask, box=tuple((0, n) for n in mask.shape))
 
     def bond_box(self, lattice) -> tuple[tuple[int, int], ...]:
         """Where on the extended domain (grid + halo) the bonds with an end in the region

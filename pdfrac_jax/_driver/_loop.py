@@ -10,8 +10,9 @@ import numpy as np
 
 from .._errors import RunInterrupted, SimulationError
 from .._fields import ENERGY_NAMES
-from .._runfile import H5Writer, condition_layout
+from .._runfile import H5Writer
 from .._runfile._reader import reactions_by_name
+from .._runfile._writer import reaction_labels
 from .._state import State
 from .._stepper import Simulation, advance, first_nonfinite_step
 from ._checks import (
@@ -252,10 +253,7 @@ def run_chunks(
             key: np.stack([f["reactions"][key] for f in frames])
             for key in ("force", "displacement")
         }
-        layout = condition_layout(sim)["motions"]
-        for i, attr in enumerate(("names", "kinds", "components")):
-            table[attr] = [m[i] for m in layout]
-        reactions = reactions_by_name(table)
+        reactions = reactions_by_name({**table, **reaction_labels(sim)})
     return Solution(
         times=np.asarray(times),
         steps=np.asarray(steps),

@@ -64,7 +64,7 @@ def read_run(path: str) -> RunData:
             fields=fields,
             completed=bool(f.attrs.get("completed", True)),
             status=str(f.attrs.get("status", "completed")),
-            reactions=_reactions(f, n_frames),
+            reactions=reactions_by_name(read_reaction_table(f, slice(n_frames))),
             no_fail=f["grid/no_fail"][:].T.astype(bool) if "grid/no_fail" in f else None,
         )
 
@@ -82,13 +82,17 @@ def _readable_rows(ds: h5py.Dataset, n: int) -> int:
     return n
 
 
-def _reactions(f: h5py.File, n_frames: int) -> dict:
+def read_reaction_table(f: h5py.File, rows=slice(None)) -> dict:
+    """/reactions of a run or sweep file: {"force", "displacement" (rows of the frame
+    axis, the first axis of a run file's, the second of a sweep file's), "names",
+    "kinds", "components"}; {} without prescribed motion."""
     if "reactions" not in f:
         return {}
     g = f["reactions"]
-    table = {key: g[key][:n_frames] for key in ("force", "displacement")}
-    table.update({a: [str(x) for x in g.attrs[a]] for a in ("names", "kinds", "components")})
-    return reactions_by_name(table)
+    table = {key: g[key][rows] for key in ("force", "displacement")}
+    for attr in ("names", "kinds", "components"):
+        table[attr] = [x.decode() if isinstance(x, bytes) else str(x) for x in g.attrs[attr]]
+    return table
 
 
 def reactions_by_name(table: dict, member: int | None = None) -> dict:

@@ -56,7 +56,7 @@ class H5Writer:
     ) -> "H5Writer":
         """A new run file at `path` holding the layout, the parameters and a restart point
         at the start `state`; built under a temporary name and renamed into place.
-        conditions: {"motions": [(name, kind, held axes)], "no_fail": node mask or None}
+        conditions: {"motions": `reaction_labels`, "no_fail": node mask or None}
         (`condition_layout`), for the reactions' datasets and the no-fail mask."""
         if lattice.dim != 2:
             raise NotImplementedError("HDF5 output is written for 2D scenes only.")
@@ -219,15 +219,22 @@ class H5Writer:
 REACTION_UNITS = {"force": "N/m", "displacement": "m"}  # 2D: force per unit thickness
 
 
+def reaction_labels(sim) -> dict[str, list[str]]:
+    """The attributes that name the reactions' motion axis: {"names", "kinds",
+    "components"} (held axes as "xy"), one entry per prescribed motion."""
+    return dict(
+        names=[m.name for m in sim.motions],
+        kinds=[m.kind for m in sim.motions],
+        components=["".join(AXES[c] for c in m.components) for m in sim.motions],
+    )
+
+
 def condition_layout(sim) -> dict:
     """What the run file records of a Simulation's conditions (see H5Writer.create)."""
     no_fail = None
     if sim.no_fail is not None:
         no_fail = np.asarray(sim.no_fail.full_mask(sim.lattice.shape))
-    return dict(
-        motions=[(m.name, m.kind, "".join(AXES[c] for c in m.components)) for m in sim.motions],
-        no_fail=no_fail,
-    )
+    return dict(motions=reaction_labels(sim), no_fail=no_fail)
 
 
 def _condition_layout(f, conditions: dict, frame_shapes: dict) -> None:
@@ -241,10 +248,8 @@ def _condition_layout(f, conditions: dict, frame_shapes: dict) -> None:
     if "reactions" not in frame_shapes:
         return
     g = f.create_group("reactions")
-    motions = conditions.get("motions", [])
-    g.attrs["names"] = [m[0] for m in motions]
-    g.attrs["kinds"] = [m[1] for m in motions]
-    g.attrs["components"] = [m[2] for m in motions]
+    for attr, labels in conditions["motions"].items():
+        g.attrs[attr] = labels
     g.attrs["description"] = (
         "force: what each prescribed motion exerts on the body (N/m, per unit thickness); "
         "displacement: the mean displacement of its nodes (m); [frame, motion, axis]"

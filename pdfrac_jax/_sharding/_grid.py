@@ -18,7 +18,6 @@ import jax
 from jax import lax
 from jax.sharding import NamedSharding, PartitionSpec
 
-from .._conditions import NoFailRegion
 from .._errors import SceneError
 from .._jit import dispatch_jit
 from .._lattice import Lattice
@@ -86,15 +85,7 @@ def _slab(lattice: Lattice, n: int) -> Lattice:
 def _scan_slab(sim: Simulation, state: State, n_steps: int, n: int) -> State:
     sim = eqx.tree_at(lambda s: s.lattice, sim, _slab(sim.lattice, n))
     # Whole-grid conditions arrive as the slab's part: their box is the slab.
-    sim = eqx.tree_at(
-        lambda s: (s.motions, s.no_fail),
-        sim,
-        (
-            tuple(m.reboxed(m.mask, m.values) for m in sim.motions),
-            None if sim.no_fail is None else NoFailRegion(sim.no_fail.mask, box=_whole(sim)),
-        ),
-        is_leaf=lambda x: x is None,
-    )
+    sim = _map_conditions(sim, lambda m: m.reboxed(m.mask, m.values), lambda r: r.reboxed(r.mask))
 
     def body(s, _):
         return step(sim, s), None
@@ -103,8 +94,17 @@ def _scan_slab(sim: Simulation, state: State, n_steps: int, n: int) -> State:
     return out
 
 
-def _whole(sim) -> tuple[tuple[int, int], ...]:
-    return tuple((0, n) for n in sim.no_fail.mask.shape)
+def _map_conditions(sim: Simulation, motion_fn, no_fail_fn) -> Simulation:
+    """The Simulation with each prescribed motion and its no-fail region mapped."""
+    return eqx.tree_at(
+        lambda s: (s.motions, s.no_fail),
+        sim,
+        (
+            tuple(motion_fn(m) for m in sim.motions),
+            None if sim.no_fail is None else no_fail_fn(sim.no_fail),
+        ),
+        is_leaf=lambda x: x is None,
+    )
 
 
 @dispatch_jit
@@ -116,15 +116,7 @@ def advance_sharded(sim: Simulation, state: State, n_steps: int, mesh) -> State:
     n = mesh.devices.size
     # Conditions kept on their boxes become whole-grid arrays, so that each slab holds
     # its own part of them (the arithmetic per node is the same).
-    sim = eqx.tree_at(
-        lambda s: (s.motions, s.no_fail),
-        sim,
-        (
-            tuple(m.on_grid(shape) for m in sim.motions),
-            None if sim.no_fail is None else sim.no_fail.on_grid(shape),
-        ),
-        is_leaf=lambda x: x is None,
-    )
+    sim = _map_conditions(sim, lambda m: m.on_grid(shape), lambda r: r.on_grid(shape))
     sim_specs, state_specs = grid_specs(sim, shape), grid_specs(state, shape)
     out = jax.shard_map(
         functools.partial(_scan_slab, n_steps=n_steps, n=n),

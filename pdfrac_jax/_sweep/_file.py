@@ -31,8 +31,8 @@ from .._errors import RunFileError
 from .._fields import ENERGY_NAMES, ENERGY_UNITS, FIELDS
 from .._runfile import RunData
 from .._runfile._layout import from_file_layout, open_run_file, to_file_layout
-from .._runfile._reader import reactions_by_name
-from .._runfile._writer import REACTION_UNITS, condition_layout, create_in_place
+from .._runfile._reader import reactions_by_name, read_reaction_table
+from .._runfile._writer import REACTION_UNITS, create_in_place, reaction_labels
 
 FORMAT = "pdfrac sweep"
 
@@ -113,10 +113,9 @@ class SweepWriter:
                     )
                     ds.attrs["units"] = ENERGY_UNITS
             if "reactions" in frame_shapes:
-                motions = condition_layout(sweep.template.simulation)["motions"]
                 r = f.create_group("reactions")
-                for i, attr in enumerate(("names", "kinds", "components")):
-                    r.attrs[attr] = [m[i] for m in motions]
+                for attr, labels in reaction_labels(sweep.template.simulation).items():
+                    r.attrs[attr] = labels
                 for key, shape in frame_shapes["reactions"].items():
                     r.create_dataset(
                         key,
@@ -302,14 +301,5 @@ def read_sweep(path: str) -> SweepData:
             summary=summary,
             completed=bool(f.attrs.get("completed", False)),
             file_status=str(f.attrs.get("status", "")),
-            reactions=_reactions(f),
+            reactions=read_reaction_table(f),
         )
-
-
-def _reactions(f: h5py.File) -> dict:
-    if "reactions" not in f:
-        return {}
-    g = f["reactions"]
-    out = {key: g[key][:] for key in ("force", "displacement")}
-    out.update({attr: _text(g.attrs[attr]) for attr in ("names", "kinds", "components")})
-    return out

@@ -103,6 +103,11 @@ class MotionSpec(Spec):
         return build_time_function(self, "motion")
 
 
+def motion_names(specs) -> list[str]:
+    """Each [[motion]]'s name as the run file keeps it: its own, or motion<i>."""
+    return [spec.name or f"motion{i}" for i, spec in enumerate(specs)]
+
+
 class TractionSpec(Spec):
     """A traction `traction` (N/m^2, a vector) on the part of the body's boundary inside
     `region` whose outward normal is `normal` ("+x", "-x", "+y", "-y"), times a time

@@ -11,6 +11,7 @@ from .._conditions import (
     traction_field,
 )
 from .._loads import BodyForce
+from ._condition_specs import motion_names
 from ._specs import require
 
 
@@ -29,7 +30,7 @@ def build_motions(specs, points, material, dtype) -> tuple[PrescribedMotion, ...
     """The [[motion]] conditions, overlapping ones refused naming both."""
     dim = points.shape[-1]
     motions, names = [], []
-    for i, spec in enumerate(specs):
+    for i, (spec, name) in enumerate(zip(specs, motion_names(specs), strict=True)):
         mask = region_nodes(spec.region, points, material, f"motion[{i}]")
         names.append(f"motion[{i}]" + (f" ({spec.name!r})" if spec.name else ""))
         motions.append(
@@ -40,7 +41,7 @@ def build_motions(specs, points, material, dtype) -> tuple[PrescribedMotion, ...
                 jnp.asarray(spec.values(points, dim), dtype),
                 spec.build_time_function(),
                 jnp.asarray(np.inf if spec.release is None else spec.release, dtype),
-                name=spec.name or f"motion{i}",
+                name=name,
             )
         )
     check_overlaps(motions, names)

@@ -30,7 +30,14 @@ def apply_preset(scene, name: str):
     try:
         return type(scene).from_dict(data)
     except SceneError as exc:
-        raise SceneError(f"preset {name!r} (grid.spacing x {factor}): {exc}") from None
+        raise preset_refusal(name, exc) from None
+
+
+def preset_refusal(name: str, exc: Exception):
+    """A scene refusal under a preset, saying which preset (and its factor) led to it."""
+    from .._errors import SceneError
+
+    return SceneError(f"preset {name!r} (grid.spacing x {PRESETS[name]}): {exc}")
 
 
 def load_totals(scene) -> list[float]:

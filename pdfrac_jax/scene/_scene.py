@@ -19,7 +19,7 @@ from .._loads import BodyForce
 from .._model import Model
 from .._stability import stable_time_step
 from .._stepper import Simulation
-from ._condition_specs import MotionSpec, NoFailSpec, TractionSpec
+from ._condition_specs import MotionSpec, NoFailSpec, TractionSpec, motion_names
 from ._conditions_build import (
     build_motions,
     build_no_fail,
@@ -27,7 +27,7 @@ from ._conditions_build import (
     part_velocities,
     region_nodes,
 )
-from ._presets import PRESETS, apply_preset, preset_load_changes
+from ._presets import PRESETS, apply_preset, preset_load_changes, preset_refusal
 from ._schedule import OutputSpec, check_counts, common_period
 from ._schema import Spec, check_choice
 from ._size import check_size
@@ -100,7 +100,7 @@ class Scene(Spec):
             )
         for i, motion in enumerate(self.motion):
             motion.check_dimension(shape.dimension, f"motion[{i}]")
-        names = [m.name or f"motion{i}" for i, m in enumerate(self.motion)]  # as built
+        names = motion_names(self.motion)
         for name in names:
             require(
                 names.count(name) == 1,
@@ -266,10 +266,7 @@ class Scene(Spec):
             try:
                 return scene.build()
             except SceneError as exc:
-                factor = PRESETS[self.preset]
-                raise SceneError(
-                    f"preset {self.preset!r} (grid.spacing x {factor}): {exc}"
-                ) from None
+                raise preset_refusal(self.preset, exc) from None
         dtype = self.dtype
         check_size(self, dtype)  # before allocating or compiling anything
         lattice = build_lattice(
