@@ -46,28 +46,48 @@ def _sweep_from_args(args):
 
 
 def _cmd_sweep(args) -> int:
+    from ._errors import RunInterrupted
     from ._runfile import check_output
     from ._sweep import solve_sweep
 
     _enable_compile_cache(args.compile_cache)
-    output = args.output or "pdfrac_sweep.h5"
-    check_output(output, overwrite=args.overwrite, resumable=False)  # before any build or compile
-    scene, sweep = _sweep_from_args(args)
+    if args.resume:
+        if args.scene or args.vary or args.output or args.overwrite or args.zip:
+            raise SceneError(
+                "--resume SWEEP.h5 continues that sweep with its own scene and members; give "
+                "no scene, --vary, --zip, -o or --overwrite with it."
+            )
+        output = args.resume
+        check_output(output, resume=True)
+        scene, sweep = _sweep_from_file(output)
+    else:
+        if not args.vary:
+            raise SceneError("pdfrac sweep needs --vary KEY=VALUES (or --resume SWEEP.h5).")
+        output = args.output or "pdfrac_sweep.h5"
+        check_output(output, overwrite=args.overwrite)  # before any build or compile
+        scene, sweep = _sweep_from_args(args)
     keys = ", ".join(sweep.parameters)
+    verb = "resuming" if args.resume else "sweep"
     print(
-        f"pdfrac sweep: {scene.title or args.scene or 'default scene'}: {sweep.n_members} "
+        f"pdfrac {verb}: {scene.title or args.scene or 'default scene'}: {sweep.n_members} "
         f"members over {keys} -> {output}",
         file=sys.stderr,
     )
-    sol = solve_sweep(
-        sweep,
-        output=output,
-        overwrite=args.overwrite,
-        batch_size=args.batch,
-        devices=args.devices,
-        progress=not args.quiet,
-        csv=args.csv,
-    )
+    try:
+        sol = solve_sweep(
+            sweep,
+            output=output,
+            overwrite=args.overwrite,
+            resume=bool(args.resume),
+            restart_every=args.restart_every,
+            batch_size=args.batch,
+            devices=args.devices,
+            progress=not args.quiet,
+            csv=args.csv,
+        )
+    except RunInterrupted as exc:
+        print(f"pdfrac: {exc}; continue with: pdfrac sweep --resume {output}", file=sys.stderr)
+        return 130 if exc.signal_name == "SIGINT" else 143
     bad = [f"member {i}: {s}" for i, s in enumerate(sol.status) if s != "completed"]
     for line in bad:
         print(f"  flagged: {line}", file=sys.stderr)
@@ -81,16 +101,34 @@ def _cmd_sweep(args) -> int:
     return 0
 
 
-def add_sweep_options(p, *, required: bool) -> None:
+def _sweep_from_file(path: str):
+    """The scene and members of the sweep in file `path` (its base scene and each
+    member's values, zipped)."""
+    from ._sweep import Sweep, read_sweep
+    from ._sweep._read import sweep_scene_toml
+    from .scene import Scene
+
+    data = read_sweep(path)
+    text = sweep_scene_toml(path)
+    if not text or not all(data.scenes):
+        raise SceneError(
+            f"--resume {path!r}: its members were made in Python (no scene in the file); "
+            "resume it with solve_sweep(sweep, output=..., resume=True)."
+        )
+    scene = _enable_precision(Scene.from_toml(text))
+    vary = {key: values.tolist() for key, values in data.parameters.items()}
+    return scene, Sweep.from_scene(scene, vary, zipped=True)
+
+
+def add_sweep_options(p, *, info: bool) -> None:
     p.add_argument(
         "--vary",
         action="append",
         default=[],
-        required=required,
         metavar="KEY=VALUES",
         help="a scene key and its values: a,b,c or start:stop:count (e.g. "
         "load.0.force.1=0.2e9:0.3e9:5); several --vary make a grid of members"
-        + ("" if required else " (info: estimate the sweep)"),
+        + (" (info: estimate the sweep)" if info else ""),
     )
     p.add_argument(
         "--zip", action="store_true", help="pair the i-th values of every --vary (not a grid)"
@@ -106,12 +144,24 @@ def add_sweep_parser(sub) -> None:
         help="run members of a scene with varied keys as vmapped batches (HDF5 + CSV summary)",
     )
     p.add_argument("scene", nargs="?", help="built-in scene name or TOML file")
-    add_sweep_options(p, required=True)
+    add_sweep_options(p, info=False)
     p.add_argument("-o", "--output", help="HDF5 sweep file (default pdfrac_sweep.h5)")
     p.add_argument("--csv", help="summary table (default: the output's name with .csv)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     p.add_argument(
         "--overwrite", action="store_true", help="replace an existing sweep file and its CSV"
+    )
+    p.add_argument(
+        "--resume",
+        metavar="SWEEP.h5",
+        help="continue an interrupted sweep from its newest restart point (bit-identical)",
+    )
+    p.add_argument(
+        "--restart-every",
+        type=float,
+        default=30.0,
+        metavar="SECONDS",
+        help="wall-clock seconds between restart points (default 30)",
     )
     p.add_argument(
         "--compile-cache",

@@ -268,7 +268,7 @@ def main(argv=None) -> int:
     p = sub.add_parser("info", help="nodes, bonds, memory, dt limit, estimated run time")
     p.add_argument("scene", nargs="?", help="built-in scene name or TOML file")
     p.add_argument("--no-timing", action="store_true", help="skip the 20-step timing")
-    add_sweep_options(p, required=False)
+    add_sweep_options(p, info=True)
     p.set_defaults(func=_cmd_info)
     add_sweep_parser(sub)
     p = sub.add_parser(

@@ -1,5 +1,4 @@
-"""The chunk loop: jit-compiled scans between save points, queued ahead of the host work
-(frames, checks, restart points, progress) of the chunk before."""
+"""A single run's program for the chunk loop (`_chunks.py`), and its Solution."""
 
 import dataclasses
 import sys
@@ -22,6 +21,7 @@ from ._checks import (
     check_start_finite,
     energy_check,
 )
+from ._chunks import ChunkClock, chunk_ends, drive_chunks
 from ._frames import _frame_program
 from ._saveat import SaveAt
 from ._solution import Solution
@@ -65,21 +65,108 @@ def _progress_printer(stream=sys.stderr):
     return report
 
 
-def _chunk_ends(save_steps, n_steps: int, check_every: int) -> list[int]:
-    """Chunk boundaries: every save step, with each gap split into equal chunks <= check_every.
+class _RunProgram:
+    """A single run's side of the chunk loop (see `_chunks.py`): a non-finite state or a
+    broken energy balance raises, frames go to the writer and `on_frame`."""
 
-    Equal chunks keep the number of distinct scan lengths (hence compilations) small.
-    """
-    ends = []
-    previous = 0
-    for stop in sorted({s for s in save_steps if s > 0} | {n_steps}):
-        gap = stop - previous
-        pieces = -(-gap // check_every)
-        size = -(-gap // pieces)
-        ends.extend(range(previous + size, stop, size))
-        ends.append(stop)
-        previous = stop
-    return ends
+    def __init__(
+        self,
+        sim,
+        saveat,
+        on_frame,
+        energy_tolerance,
+        keep_frames,
+        writer,
+        report,
+        n_steps,
+        step0,
+        stop,
+        advance_steps,
+    ):
+        self.sim, self.saveat, self.on_frame = sim, saveat, on_frame
+        self.energy_tolerance, self.keep_frames, self.writer = energy_tolerance, keep_frames, writer
+        self.report, self.n_steps, self.step0, self.stop = report, n_steps, step0, stop
+        self.advance_steps = advance_steps
+        self.dt = float(sim.dt)
+        self.check_energy = energy_tolerance > 0 and sim.track_energy
+        self.times, self.frames, self.steps = [], [], []
+        self.clock = ChunkClock()
+
+    def advance(self, state, n):
+        return self.advance_steps(self.sim, state, n)
+
+    def frame(self, state, target):
+        return _frame_program(self.sim, state, self.saveat.fields_at(target), self.saveat.energies)
+
+    def balance(self, state):
+        return energy_check(self.sim, state)
+
+    def first_frame(self, state):
+        self.keep(jax.device_get(self.frame(state, 0)), float(state.time), 0)
+
+    def keep(self, frame, t, at_step):
+        """A frame on the host: its energies checked, then kept, written, handed on."""
+        if "energies" in frame:
+            check_energies_finite(frame["energies"], at_step, self.dt)
+        self.times.append(t)
+        self.steps.append(at_step)
+        if self.keep_frames:
+            self.frames.append(frame)
+        if self.writer is not None:
+            self.writer.write_frame(t, frame)
+        if self.on_frame is not None:
+            self.on_frame(t, frame)
+
+    def finish(self, chunk):
+        """Host side of a queued chunk: wait for it, check it, write its frame."""
+        dt, target = self.dt, chunk.target
+        bad = int(chunk.state.nonfinite_step)  # waits for the chunk
+        self.clock.finished(chunk)
+        if bad >= 0:
+            bad = int(first_nonfinite_step(self.sim, chunk.start, chunk.length)) - self.step0
+            raise SimulationError(
+                f"non-finite state at step {bad} (t = {bad * dt:.6g} s, "
+                f"dt = {dt:.4g} s). The time step is probably above the stability limit "
+                "(pdfrac_jax.stable_time_step), or the load is unphysically large."
+            )
+        frame = None
+        if chunk.frame is not None:
+            frame = jax.device_get(chunk.frame)
+            self.keep(frame, float(chunk.state.time), target)
+        totals = None
+        if frame is not None and "energies" in frame:  # the frame's energies serve the check
+            totals = balance(frame["energies"])
+        elif chunk.check is not None:
+            totals = jax.device_get(chunk.check)
+            check_energies_finite(
+                dict(zip(("residual", "energy scale"), totals, strict=True)), target, dt
+            )
+        if self.check_energy and totals is not None and target >= ENERGY_CHECK_FROM:
+            residual, scale = (float(x) for x in totals)
+            if scale > 0 and abs(residual) > self.energy_tolerance * scale:
+                raise SimulationError(
+                    f"energy balance broken at step {target} (t = {target * dt:.6g} s): "
+                    f"residual {residual:.4g} vs energy scale {scale:.4g} (tolerance "
+                    f"{self.energy_tolerance}). This is the signature of an unstable time "
+                    f"step (dt = {dt:.4g} s); reduce dt or raise time.energy_tolerance."
+                )
+        if self.report is not None:
+            self.report(target, self.n_steps, target * dt)
+
+    def restart_point(self, state, target):
+        if self.writer is not None:
+            self.writer.write_restart(host_state(state))
+
+    def interrupted(self, target):
+        dt, name = self.dt, self.stop.signal_name
+        where = f" (restart point in {self.writer.path})" if self.writer is not None else ""
+        raise RunInterrupted(
+            f"interrupted by {name} at step {target} of {self.n_steps} "
+            f"(t = {target * dt:.6g} s){where}",
+            step=target,
+            time=target * dt,
+            signal_name=name,
+        )
 
 
 def run_chunks(
@@ -99,145 +186,43 @@ def run_chunks(
     restart_every: float | None = None,
     advance_steps=advance,
 ) -> Solution:
-    """The chunk loop. `done`: steps already run (a resumed run starts after them, on
-    the same chunk boundaries as the uninterrupted run, hence the same arithmetic);
-    advance_steps(sim, state, n): the program that runs a chunk (`advance`, or its
-    sharded form for a grid split over devices)."""
-    dt = float(sim.dt)
+    """A single run through the chunk loop. `done`: steps already run (a resumed run
+    starts after them, on the same chunk boundaries as the uninterrupted run, hence the
+    same arithmetic); advance_steps(sim, state, n): the program that runs a chunk
+    (`advance`, or its sharded form for a grid split over devices)."""
     save_steps = [s for s in saveat.all_steps if s <= n_steps]
-    save_set = set(save_steps)
     report = _progress_printer() if progress is True else (progress or None)
-    check_energy = energy_tolerance > 0 and sim.track_energy
-    times, frames, steps = [], [], []
     t_start = _time.perf_counter()
-    step0 = int(state.step) - done
-    compiled_lengths: set[int] = set()
-    clock = dict(compile=0.0, steady=0.0, steady_steps=0, last_done=None)
-    last_restart = [_time.monotonic(), done]
-
-    def keep(frame, t, at_step):
-        """A frame on the host: its energies checked, then kept, written, handed on."""
-        if "energies" in frame:
-            check_energies_finite(frame["energies"], at_step, dt)
-        times.append(t)
-        steps.append(at_step)
-        if keep_frames:
-            frames.append(frame)
-        if writer is not None:
-            writer.write_frame(t, frame)
-        if on_frame is not None:
-            on_frame(t, frame)
-
-    def restart_point(job):
-        if writer is not None and last_restart[1] != job["target"]:
-            writer.write_restart(host_state(job["state"]))
-            last_restart[:] = [_time.monotonic(), job["target"]]
-
-    def finish(job):
-        """Host side of a queued chunk: wait for it, check it, write its frame."""
-        bad = int(job["state"].nonfinite_step)  # waits for the chunk
-        now = _time.perf_counter()
-        if not job["compiled"] and clock["last_done"] is not None:
-            # Completion to completion: the chunk's device time (plus its frame's).
-            clock["steady"] += now - max(clock["last_done"], job["queued"])
-            clock["steady_steps"] += job["chunk"]
-        clock["last_done"] = now
-        target = job["target"]
-        if bad >= 0:
-            bad = int(first_nonfinite_step(sim, job["start"], job["chunk"]))  # the exact step
-            raise SimulationError(
-                f"non-finite state at step {bad - step0} (t = {(bad - step0) * dt:.6g} s, "
-                f"dt = {dt:.4g} s). The time step is probably above the stability limit "
-                "(pdfrac_jax.stable_time_step), or the load is unphysically large."
-            )
-        frame = None
-        if job["frame"] is not None:
-            frame = jax.device_get(job["frame"])
-            keep(frame, float(job["state"].time), target)
-        totals = None
-        if frame is not None and "energies" in frame:  # the frame's energies serve the check
-            totals = balance(frame["energies"])
-        elif job["check"] is not None:
-            totals = jax.device_get(job["check"])
-            check_energies_finite(
-                dict(zip(("residual", "energy scale"), totals, strict=True)), target, dt
-            )
-        if check_energy and totals is not None and target >= ENERGY_CHECK_FROM:
-            residual, scale = (float(x) for x in totals)
-            if scale > 0 and abs(residual) > energy_tolerance * scale:
-                raise SimulationError(
-                    f"energy balance broken at step {target} (t = {target * dt:.6g} s): "
-                    f"residual {residual:.4g} vs energy scale {scale:.4g} (tolerance "
-                    f"{energy_tolerance}). This is the signature of an unstable time step "
-                    f"(dt = {dt:.4g} s); reduce dt or raise time.energy_tolerance."
-                )
-        if (
-            restart_every is not None
-            and target < n_steps
-            and _time.monotonic() - last_restart[0] >= restart_every
-        ):
-            restart_point(job)
-        if report is not None:
-            report(target, n_steps, target * dt)
-
-    def interrupt(job):
-        restart_point(job)
-        target = job["target"]
-        where = f" (restart point in {writer.path})" if writer is not None else ""
-        raise RunInterrupted(
-            f"interrupted by {stop.signal_name} at step {target} of {n_steps} "
-            f"(t = {target * dt:.6g} s){where}",
-            step=target,
-            time=target * dt,
-            signal_name=stop.signal_name,
-        )
-
+    program = _RunProgram(
+        sim,
+        saveat,
+        on_frame,
+        energy_tolerance,
+        keep_frames,
+        writer,
+        report,
+        n_steps,
+        int(state.step) - done,
+        stop,
+        advance_steps,
+    )
+    clock = program.clock
     check_start_finite(state)
-    if save_steps and save_steps[0] == 0 and done == 0:
-        first = jax.device_get(_frame_program(sim, state, saveat.fields_at(0), saveat.energies))
-        keep(first, float(state.time), 0)
-    # Each chunk is queued (JAX's asynchronous dispatch) before the previous one's
-    # frame is fetched and written, so host work and compilation overlap the steps.
-    pending = None
-    current, last_check = done, done
-    for target in _chunk_ends(save_steps, n_steps, check_every):
-        if target <= done:
-            continue
-        chunk = target - current
-        t0 = _time.perf_counter()
-        start, state = state, advance_steps(sim, state, chunk)
-        compiled = chunk not in compiled_lengths
-        if compiled:  # the call returned after compiling the new scan length
-            clock["compile"] += _time.perf_counter() - t0
-            compiled_lengths.add(chunk)
-        frame = None
-        if target in save_set:
-            frame = _frame_program(sim, state, saveat.fields_at(target), saveat.energies)
-        frame_checks = frame is not None and saveat.energies  # its energies serve the check
-        check = None
-        due = target - last_check >= check_every or target == n_steps
-        if check_energy and due and not frame_checks:
-            check = energy_check(sim, state)
-        if check is not None or frame_checks:
-            last_check = target
-        job = dict(
-            start=start,
-            state=state,
-            target=target,
-            chunk=chunk,
-            frame=frame,
-            check=check,
-            compiled=compiled,
-            queued=_time.perf_counter(),
-        )
-        if pending is not None:
-            finish(pending)
-            if stop:
-                interrupt(pending)
-        pending = job
-        current = target
-    if pending is not None:
-        finish(pending)
+    state = drive_chunks(
+        program,
+        state,
+        ends=chunk_ends(save_steps, n_steps, check_every),
+        save_steps=set(save_steps),
+        n_steps=n_steps,
+        check_every=check_every,
+        check_energy=program.check_energy,
+        frame_energies=saveat.energies,
+        clock=clock,
+        done=done,
+        stop=stop,
+        restart_every=restart_every,
+    )
+    times, frames, steps = program.times, program.frames, program.steps
     fields, field_times = {}, {}
     for name in saveat.all_fields:
         kept = [(t, f[name]) for t, f in zip(times, frames, strict=False) if name in f]
@@ -262,9 +247,7 @@ def run_chunks(
         energies=energy,
         state=state,
         wall_time=_time.perf_counter() - t_start,
-        compile_time=clock["compile"],
-        ms_per_step=(
-            1e3 * clock["steady"] / clock["steady_steps"] if clock["steady_steps"] else float("nan")
-        ),
+        compile_time=clock.compile,
+        ms_per_step=clock.ms_per_step,
         reactions=reactions,
     )

@@ -100,7 +100,7 @@ def solve(
         if resume:
             writer, saved = H5Writer.reopen(output, lattice=sim.lattice)
             start_step = int(state.step)
-            state = _state_from_host(saved, state, output)
+            state = state_from_host(saved, state, output)
             if advance_steps is not advance:
                 state = place_on_grid(state, mesh, shape)
             done = int(state.step) - start_step
@@ -133,7 +133,7 @@ def solve(
     return solution
 
 
-def _state_from_host(saved: dict, like: State, path: str) -> State:
+def state_from_host(saved: dict, like: State, path: str) -> State:
     """A State from a restart point, checked against the Setup's (shapes and dtypes)."""
     values = {}
     for f in dataclasses.fields(like):

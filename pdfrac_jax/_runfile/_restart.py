@@ -36,7 +36,10 @@ class RestartSlots:
                     value = np.asarray(value)
                     group.create_dataset(f"{slot}/{name}", shape=value.shape, dtype=value.dtype)
 
-    def write(self, state: dict, rows: tuple[int, ...]) -> None:
+    def write(self, state: dict, rows: tuple[int, ...], mark: int | None = None) -> None:
+        """A restart point in the older slot; `mark` orders the slots (default: the
+        state's step). A value of another shape than the slot's (a sweep's last, smaller
+        batch) replaces its dataset while the slot is marked unwritten."""
         group = self.file["restart"]
         steps = group["slot_step"][:]
         slot = int(np.argmin(steps))  # the older (or never written) slot
@@ -44,10 +47,16 @@ class RestartSlots:
         group["slot_step"][:] = steps
         self.file.flush()
         for name in group.attrs["fields"]:
-            group[f"{slot}/{name}"][()] = np.asarray(state[name])
+            value = np.asarray(state[name])
+            key = f"{slot}/{name}"
+            if group[key].shape != value.shape or group[key].dtype != value.dtype:
+                del group[key]
+                group.create_dataset(key, data=value)
+            else:
+                group[key][()] = value
         group["slot_rows"][slot] = np.asarray(rows, np.int64)
         self.file.flush()
-        steps[slot] = int(state["step"])
+        steps[slot] = int(state["step"]) if mark is None else mark
         group["slot_step"][:] = steps
         self.file.flush()
 

@@ -19,19 +19,18 @@ Layout (2D arrays as in a run file: row = y, column = x, vector components last)
   /fields/<name>/values      [n_members, n_saved, ny, nx(, 2)] (gzip), NaN until written
   /fields/<name>/time        [n_saved] (s)
   /summary/<column>          [n_members] the summary table (also written as CSV)
+  /restart                   restart points (as a run file's, `pdfrac_jax/_runfile/_restart.py`):
+                             state_<field> [batch members, ...] and flag_<name> [batch members]
+                             of the batch in progress; slot_rows (batch, step)
 """
-
-import dataclasses
-import os
 
 import h5py
 import numpy as np
 
-from .._errors import RunFileError
+from .._errors import RunFileError, RunInterrupted
 from .._fields import ENERGY_NAMES, ENERGY_UNITS, FIELDS
-from .._runfile import RunData
-from .._runfile._layout import from_file_layout, open_run_file, to_file_layout
-from .._runfile._reader import reactions_by_name, read_reaction_table
+from .._runfile._layout import open_run_file, to_file_layout
+from .._runfile._restart import RestartSlots
 from .._runfile._writer import REACTION_UNITS, create_in_place, reaction_labels
 
 FORMAT = "pdfrac sweep"
@@ -56,9 +55,12 @@ class SweepWriter:
         field_steps: dict[str, list[int]],
         dt: float,
         version: str,
+        batch_size: int,
+        devices: int,
         overwrite: bool = False,
     ) -> "SweepWriter":
-        """A new sweep file with every dataset at its final size (NaN-filled)."""
+        """A new sweep file with every dataset at its final size (NaN-filled); the batch
+        size and device count are kept, since a resumed sweep must batch as it did."""
         n = sweep.n_members
 
         def build(f):
@@ -71,6 +73,8 @@ class SweepWriter:
                 keys=list(sweep.parameters),
                 completed=False,
                 status="running",
+                batch_size=batch_size,
+                devices=devices,
                 units="SI (m, s, kg; energies J/m per unit thickness)",
             )
             f.attrs["dt_units"] = "s"
@@ -144,7 +148,38 @@ class SweepWriter:
             f.flush()
             return cls(path, f)
 
-        return create_in_place(path, build, overwrite=overwrite, resumable=False)
+        return create_in_place(path, build, overwrite=overwrite)
+
+    @classmethod
+    def reopen(cls, path: str) -> tuple["SweepWriter", dict | None]:
+        """An interrupted sweep file opened to continue, and its newest restart point
+        ({"batch", "step", "states", "flags"}; None before the first one)."""
+        f = open_run_file(path, "r+")
+        try:
+            if f.attrs.get("format") != FORMAT:
+                raise RunFileError(f"--resume {path!r} is an HDF5 file but not a sweep file.")
+            if bool(f.attrs.get("completed", False)):
+                raise RunFileError(f"--resume {path!r}: the sweep is completed; nothing to run.")
+            point = None
+            if "restart" in f and f["restart/slot_step"][:].max() >= 0:
+                saved, (batch, step) = RestartSlots(f).read()
+                point = dict(
+                    batch=batch,
+                    step=step,
+                    states={k[6:]: v for k, v in saved.items() if k.startswith("state_")},
+                    flags={k[5:]: v for k, v in saved.items() if k.startswith("flag_")},
+                )
+        except BaseException:
+            f.close()
+            raise
+        return cls(path, f), point
+
+    def write_restart(self, point: dict, batch: int, step: int) -> None:
+        """A restart point of batch `batch` at `step` (host arrays by name)."""
+        f = self.file
+        if "restart" not in f:
+            RestartSlots.create(f, point, ("batch", "step"))
+        RestartSlots(f).write(point, (batch, step), mark=batch * (f.attrs["n_steps"] + 1) + step)
 
     def write_frame(self, members: slice, frame_index: int, field_index: dict, frame: dict):
         """One frame of a batch: frame[name] has a leading member axis."""
@@ -197,109 +232,12 @@ class SweepWriter:
 
     def __exit__(self, kind, exc, tb):
         if self.file is not None:
-            reason = "stopped" if exc is None else f"failed: {type(exc).__name__}: {exc}"
+            if exc is None:
+                reason = "stopped"
+            elif isinstance(exc, RunInterrupted):
+                reason = str(exc)
+            else:
+                reason = f"failed: {type(exc).__name__}: {exc}"
             self.close(completed=False, status=reason.splitlines()[0][:500])
 
 
-@dataclasses.dataclass(frozen=True)
-class SweepData:
-    """A sweep file read back: parameters {key: [n_members]} with units, member scenes,
-    status, finite and nonfinite_step per member, frame times (s) and steps, energies
-    {name: [n_members, n_frames]} (J/m), field_times {name: [n_saved]} (s), the summary
-    table {column: [n_members]}, node coordinates x, y (m), the file's outcome, and with
-    prescribed motion the reactions {"force", "displacement": [n_members, n_frames,
-    n_motions, d], "names", "kinds", "components"}."""
-
-    path: str
-    x: np.ndarray
-    y: np.ndarray
-    parameters: dict
-    units: dict
-    scenes: list
-    status: list
-    finite: np.ndarray
-    nonfinite_step: np.ndarray
-    times: np.ndarray
-    steps: np.ndarray
-    energies: dict
-    field_times: dict
-    summary: dict
-    completed: bool
-    file_status: str
-    reactions: dict = dataclasses.field(default_factory=dict)
-
-    @property
-    def n_members(self) -> int:
-        return len(self.status)
-
-    def field(self, name: str, member: int) -> np.ndarray:
-        """Field `name` of one member over its saved frames, in the solver's layout."""
-        with _open(self.path) as f:
-            return from_file_layout(name, f[f"fields/{name}/values"][member])
-
-    def member_run(self, member: int, fields: tuple[str, ...] | None = None) -> RunData:
-        """Member i as a run file's RunData (for `pdfrac_jax.analysis.analyse`)."""
-        names = tuple(self.field_times) if fields is None else fields
-        return RunData(
-            x=self.x,
-            y=self.y,
-            scene_toml=self.scenes[member],
-            times=self.times,
-            energies={k: v[member] for k, v in self.energies.items()},
-            field_times={k: self.field_times[k] for k in names},
-            fields={k: self.field(k, member) for k in names},
-            completed=self.status[member] == "completed",
-            status=self.status[member],
-            reactions=reactions_by_name(self.reactions, member),
-        )
-
-
-def _open(path: str) -> h5py.File:
-    if not os.path.isfile(path) or not h5py.is_hdf5(path):
-        raise RunFileError(f"sweep file {path!r} is missing or not an HDF5 file.")
-    f = open_run_file(path, "r")
-    if f.attrs.get("format") != FORMAT:
-        f.close()
-        raise RunFileError(f"{path!r} is an HDF5 file but not a pdfrac sweep file.")
-    return f
-
-
-def _text(values) -> list[str]:
-    return [v.decode() if isinstance(v, bytes) else str(v) for v in values]
-
-
-def read_sweep(path: str) -> SweepData:
-    """Read a sweep file written by `solve_sweep(..., output=path)` or `pdfrac sweep`
-    (fields stay in the file: `SweepData.field` and `member_run` read them)."""
-    with _open(path) as f:
-        m = f["members"]
-        keys = list(_text(f.attrs["keys"]))
-        parameters, units = {}, {}
-        for key in keys:
-            values = m[key][:]
-            parameters[key] = np.asarray(_text(values)) if values.dtype.kind in "OS" else values
-            units[key] = str(m[key].attrs.get("units", ""))
-        summary = {}
-        if "summary" in f:
-            for name, ds in f["summary"].items():
-                values = ds[:]
-                summary[name] = np.asarray(_text(values)) if values.dtype.kind in "OS" else values
-        return SweepData(
-            path=path,
-            x=f["grid/x"][:],
-            y=f["grid/y"][:],
-            parameters=parameters,
-            units=units,
-            scenes=_text(m["scene"][:]),
-            status=_text(m["status"][:]),
-            finite=m["finite"][:],
-            nonfinite_step=m["nonfinite_step"][:],
-            times=f["time"][:],
-            steps=f["steps"][:],
-            energies={k: v[:] for k, v in f["energies"].items()},
-            field_times={k: f[f"fields/{k}/time"][:] for k in f["fields"]},
-            summary=summary,
-            completed=bool(f.attrs.get("completed", False)),
-            file_status=str(f.attrs.get("status", "")),
-            reactions=read_reaction_table(f),
-        )

@@ -36,7 +36,7 @@ def bench_sweep(
         batch / single, below 1 when the batch is cheaper per member).
     """
     from .._stepper import advance
-    from .._sweep._run import batch_advance
+    from .._sweep._programs import batch_advance
     from ..scene import load_scene
 
     def out(line):
