@@ -113,7 +113,7 @@ def main(argv=None):
         a2.plot(t_us, total / k0, "k--", label="K + E + D")
         a2.set(xlabel="t (us)", ylabel="energy / K(0)")
         a2.set_title(f"energy balance (max drift {drift:.1e} K(0))", fontsize=10)
-        a2.legend(fontsize=8, loc="center right")
+        a2.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, 0.93), ncol=4)
         a2.grid(alpha=0.3)
         fig.tight_layout()
         path = os.path.join(args.out, "glass_impact.png")

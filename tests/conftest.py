@@ -1,5 +1,27 @@
+import atexit
+import os
+import shutil
+import tempfile
+
 import jax
 import pytest
+
+# One persistent XLA compilation cache for the whole suite, fresh at every session: the
+# subprocesses (the command line, the documentation's code blocks) compile
+# the small scene's programs once between them instead of once each. The user's own
+# cache (~/.cache/pdfrac_jax) is left alone.
+_SUITE_CACHE = tempfile.mkdtemp(prefix="pdfrac-suite-xla-")
+atexit.register(shutil.rmtree, _SUITE_CACHE, ignore_errors=True)
+os.environ["PDFRAC_COMPILE_CACHE"] = _SUITE_CACHE
+
+
+@pytest.fixture(scope="session")
+def suite_cache_env():
+    """Environment variables that give a plain `python` child the suite's cache."""
+    return {
+        "JAX_COMPILATION_CACHE_DIR": _SUITE_CACHE,
+        "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0",
+    }
 
 # Tests run in 64-bit where they compare against analytic results, and with strict
 # dtype promotion so that an accidental float32/float64 mix fails loudly.

@@ -61,7 +61,8 @@ def test_the_import_graph_has_no_cycles():
 
 def test_readme_examples_and_tests_use_public_names_only():
     private = re.compile(r"pdfrac_jax\._\w+|from pdfrac_jax\._")
-    files = [ROOT / "README.md", *ROOT.glob("examples/*.py"), *ROOT.glob("tests/*.py")]
+    files = [ROOT / "README.md", *ROOT.glob("docs/**/*.md"), *ROOT.glob("examples/*.py")]
+    files += [*ROOT.glob("tests/*.py")]
     offenders = [
         str(f.relative_to(ROOT))
         for f in files

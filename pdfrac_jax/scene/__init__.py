@@ -11,6 +11,9 @@ from ._builtin import load_scene as load_scene
 from ._condition_specs import MotionSpec as MotionSpec
 from ._condition_specs import NoFailSpec as NoFailSpec
 from ._condition_specs import TractionSpec as TractionSpec
+from ._keys import SceneKey as SceneKey
+from ._keys import SceneSection as SceneSection
+from ._keys import scene_sections as scene_sections
 from ._presets import PRESETS as PRESETS
 from ._presets import apply_preset as apply_preset
 from ._registry import DEGRADATIONS as DEGRADATIONS
