@@ -1,7 +1,8 @@
 """The bad inputs a user can give, and the one-line message each must get.
 
-Used by tests/test_bad_inputs.py; `python tests/bad_inputs.py` runs every case and prints
-the README's table ("What a bad input gets") from what the code says today.
+Used by tests/test_bad_inputs.py, and by the documentation site, whose page "What a bad
+input gets" is this table as the code says it when the site is built (`python
+tests/bad_inputs.py` prints it).
 Each case: (what was tried, how, expected message pattern). "how" is either a change to
 the small built-in scene ({dotted key: value}, None deletes) that `Scene.from_dict(...)
 .build()` must refuse with SceneError, or a `pdfrac` command line (with {tmp} for a

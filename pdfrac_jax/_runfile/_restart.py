@@ -24,7 +24,9 @@ class RestartSlots:
         self.series = tuple(group.attrs["series"]) if group is not None else ()
 
     @staticmethod
-    def create(file: h5py.File, state: dict, series: tuple[str, ...]) -> None:
+    def create(file: h5py.File, state: dict, series: tuple[str, ...], allocate=None) -> None:
+        """Empty slots for `state`'s arrays; `allocate(group, name, shape, dtype)` makes
+        each dataset (default: h5py's, storage allocated at the first write)."""
         group = file.create_group("restart")
         group.attrs["series"] = list(series)
         group.attrs["fields"] = [name for name, value in state.items() if value is not None]
@@ -34,12 +36,15 @@ class RestartSlots:
             for name, value in state.items():
                 if value is not None:
                     value = np.asarray(value)
-                    group.create_dataset(f"{slot}/{name}", shape=value.shape, dtype=value.dtype)
+                    key = f"{slot}/{name}"
+                    if allocate is None:
+                        group.create_dataset(key, shape=value.shape, dtype=value.dtype)
+                    else:
+                        allocate(group, key, value.shape, value.dtype)
 
     def write(self, state: dict, rows: tuple[int, ...], mark: int | None = None) -> None:
         """A restart point in the older slot; `mark` orders the slots (default: the
-        state's step). A value of another shape than the slot's (a sweep's last, smaller
-        batch) replaces its dataset while the slot is marked unwritten."""
+        state's step)."""
         group = self.file["restart"]
         steps = group["slot_step"][:]
         slot = int(np.argmin(steps))  # the older (or never written) slot
@@ -47,13 +52,7 @@ class RestartSlots:
         group["slot_step"][:] = steps
         self.file.flush()
         for name in group.attrs["fields"]:
-            value = np.asarray(state[name])
-            key = f"{slot}/{name}"
-            if group[key].shape != value.shape or group[key].dtype != value.dtype:
-                del group[key]
-                group.create_dataset(key, data=value)
-            else:
-                group[key][()] = value
+            group[f"{slot}/{name}"][()] = np.asarray(state[name])
         group["slot_rows"][slot] = np.asarray(rows, np.int64)
         self.file.flush()
         steps[slot] = int(state["step"]) if mark is None else mark

@@ -24,7 +24,7 @@ class Batch:
         self.varied, self.shared = varied, shared
         for name in FLAGS:
             value = np.full(self.size, -1, np.int64) if flags is None else flags[name]
-            setattr(self, name, np.asarray(value, np.int64).copy())
+            setattr(self, name, np.asarray(value, np.int64)[: self.size].copy())
 
     def advance(self, states, n):
         return batch_advance(self.varied, self.shared, states, n)

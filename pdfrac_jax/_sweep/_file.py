@@ -16,7 +16,7 @@ Layout (2D arrays as in a run file: row = y, column = x, vector components last)
   /energies/<name>           [n_members, n_frames] (J/m), NaN until written
   /reactions/force, /reactions/displacement  [n_members, n_frames, n_motions, 2] (N/m,
                              m) with prescribed motion (as a run file's), NaN until written
-  /fields/<name>/values      [n_members, n_saved, ny, nx(, 2)] (gzip), NaN until written
+  /fields/<name>/values      [n_members, n_saved, ny, nx(, 2)], NaN until written
   /fields/<name>/time        [n_saved] (s)
   /summary/<column>          [n_members] the summary table (also written as CSV)
   /restart                   restart points (as a run file's, `pdfrac_jax/_runfile/_restart.py`):
@@ -34,6 +34,17 @@ from .._runfile._restart import RestartSlots
 from .._runfile._writer import REACTION_UNITS, create_in_place, reaction_labels
 
 FORMAT = "pdfrac sweep"
+
+
+def allocated(group, name, shape, dtype, **options):
+    """A dataset whose whole storage is allocated (and NaN-filled) now: a sweep's frames
+    and restart points are then written in place, so a kill never leaves the file's
+    metadata half-updated by an allocation (a killed writer's later allocations are
+    what HDF5 cannot recover; measured: frames written before a kill came back as
+    fill values after two resumes when the fields were gzip chunks allocated per write)."""
+    dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
+    dcpl.set_alloc_time(h5py.h5d.ALLOC_TIME_EARLY)
+    return group.create_dataset(name, shape=shape, dtype=dtype, dcpl=dcpl, **options)
 
 
 class SweepWriter:
@@ -109,10 +120,11 @@ class SweepWriter:
             e = f.create_group("energies")
             if "energies" in frame_shapes:
                 for key in ENERGY_NAMES:
-                    ds = e.create_dataset(
+                    ds = allocated(
+                        e,
                         key,
-                        shape=(n, len(save_steps)),
-                        dtype=frame_shapes["energies"][key].dtype,
+                        (n, len(save_steps)),
+                        frame_shapes["energies"][key].dtype,
                         fillvalue=np.nan,
                     )
                     ds.attrs["units"] = ENERGY_UNITS
@@ -121,10 +133,11 @@ class SweepWriter:
                 for attr, labels in reaction_labels(sweep.template.simulation).items():
                     r.attrs[attr] = labels
                 for key, shape in frame_shapes["reactions"].items():
-                    r.create_dataset(
+                    allocated(
+                        r,
                         key,
-                        shape=(n, len(save_steps)) + shape.shape,
-                        dtype=shape.dtype,
+                        (n, len(save_steps)) + shape.shape,
+                        shape.dtype,
                         fillvalue=np.nan,
                     ).attrs["units"] = REACTION_UNITS[key]
             fg = f.create_group("fields")
@@ -132,14 +145,11 @@ class SweepWriter:
                 spec = FIELDS[name]
                 shape = frame_shapes[name].shape
                 shape = shape[1:][::-1] + shape[:1] if spec.vector else shape[::-1]
-                ds = fg.create_dataset(
+                ds = allocated(
+                    fg,
                     f"{name}/values",
-                    shape=(n, len(steps)) + shape,
-                    dtype=frame_shapes[name].dtype,
-                    chunks=(1, 1) + shape,
-                    compression="gzip",
-                    compression_opts=1,
-                    shuffle=True,
+                    (n, len(steps)) + shape,
+                    frame_shapes[name].dtype,
                     fillvalue=np.nan,
                 )
                 ds.attrs["units"] = spec.units
@@ -174,11 +184,18 @@ class SweepWriter:
             raise
         return cls(path, f), point
 
+    def create_restart(self, point: dict) -> None:
+        """The restart slots, allocated at their final size before the first batch runs
+        (`point`: a full batch's arrays; a smaller last batch is padded to it)."""
+        RestartSlots.create(self.file, point, ("batch", "step"), allocate=allocated)
+        self.file.flush()
+
     def write_restart(self, point: dict, batch: int, step: int) -> None:
-        """A restart point of batch `batch` at `step` (host arrays by name)."""
+        """A restart point of batch `batch` at `step` (host arrays by name; rows past
+        the batch's members repeat its last member, to the slots' size)."""
         f = self.file
-        if "restart" not in f:
-            RestartSlots.create(f, point, ("batch", "step"))
+        rows = f["restart/0/flag_nonfinite"].shape[0]
+        point = {k: _pad_rows(v, rows) for k, v in point.items()}
         RestartSlots(f).write(point, (batch, step), mark=batch * (f.attrs["n_steps"] + 1) + step)
 
     def write_frame(self, members: slice, frame_index: int, field_index: dict, frame: dict):
@@ -241,3 +258,8 @@ class SweepWriter:
             self.close(completed=False, status=reason.splitlines()[0][:500])
 
 
+def _pad_rows(value, rows: int) -> np.ndarray:
+    value = np.asarray(value)
+    if value.shape[0] >= rows:
+        return value
+    return np.concatenate([value] + [value[-1:]] * (rows - value.shape[0]))

@@ -9,13 +9,14 @@ import numpy as np
 
 from .._driver._chunks import ChunkClock, chunk_ends, drive_chunks
 from .._driver._frames import _frame
+from .._driver._loop import host_state
 from .._driver._signals import stop_on_signals
 from .._driver._solve import state_from_host
 from .._errors import RunFileError
 from .._fields import ENERGY_NAMES
 from .._runfile._layout import from_file_layout
 from .._version import __version__
-from ._batch import Batch, finite
+from ._batch import FLAGS, Batch, finite
 from ._file import SweepWriter
 from ._members import Sweep, _check_csv, _member_bytes, batch_size_for, n_batches
 from ._programs import _place, member_mesh
@@ -110,6 +111,7 @@ def solve_sweep(
             devices=n_dev,
             overwrite=overwrite,
         )
+        run.writer.create_restart(_restart_template(sweep, batch_size))
     run.n_batch = n_batches(sweep.n_members, batch_size)
     with run.writer or contextlib.nullcontext(), stop_on_signals() as run.stop:
         for b in range(run.n_batch):
@@ -145,6 +147,18 @@ def solve_sweep(
     if csv is not None:
         write_csv(csv, summary, units)
     return run.solution(summary, batch_size)
+
+
+def _restart_template(sweep: Sweep, rows: int) -> dict:
+    """A restart point's arrays for a batch of `rows` members (zeros: only the shapes
+    and dtypes count)."""
+    point = {
+        f"state_{name}": np.zeros((rows,) + value.shape[1:], value.dtype)
+        for name, value in host_state(sweep.states).items()
+        if value is not None
+    }
+    point.update({f"flag_{name}": np.zeros(rows, np.int64) for name in FLAGS})
+    return point
 
 
 def _resumable(writer: SweepWriter, sweep: Sweep, batch_size, n_dev: int) -> int:
@@ -285,6 +299,3 @@ class _SweepRun:
             compile_time=c.compile,
             member_ms_per_step=c.ms_per_step,
         )
-
-
-
