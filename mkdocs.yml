@@ -63,3 +63,4 @@ nav:
       - pdfrac_jax.nondim: api/nondim.md
       - pdfrac_jax.study: api/study.md
       - pdfrac_jax.bench: api/bench.md
+extra_css: [stylesheets/extra.css]
