@@ -217,6 +217,13 @@ CLI_CASES = [
     ("--resume of a missing file", ["run", "--resume", "{tmp}/gone.h5"], r"no such file"),
     ("--resume of a completed run", ["run", "--resume", "{run}"], r"already complete"),
     ("figures of a non-HDF5 file", ["figures", "{scene}"], r"missing or not an HDF5 file"),
+    ("sweep without --vary", ["sweep", "{scene}"], r"needs --vary KEY=VALUES"),
+    (
+        "sweep --resume with --vary",
+        ["sweep", "--resume", "{run}", "--vary", "load.0.force.1=1,2"],
+        r"give no scene, --vary",
+    ),
+    ("sweep --resume of a run file", ["sweep", "--resume", "{run}"], r"not a pdfrac sweep file"),
 ]
 
 

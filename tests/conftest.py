@@ -23,6 +23,7 @@ def suite_cache_env():
         "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0",
     }
 
+
 # Tests run in 64-bit where they compare against analytic results, and with strict
 # dtype promotion so that an accidental float32/float64 mix fails loudly.
 jax.config.update("jax_enable_x64", True)

@@ -172,7 +172,7 @@ def test_command_line_sweep_and_info(tmp_path):
     assert (tmp_path / "s.csv").exists()
     again = _pdfrac("sweep", "small", *vary, "--zip", "-o", "s.h5", "-q", cwd=tmp_path)
     assert again.returncode == 2 and "exists; pass --overwrite" in again.stderr
-    assert f"--resume s.h5 to continue it" in again.stderr
+    assert "--resume s.h5 to continue it" in again.stderr
     info = _pdfrac("info", "small", *vary, "--zip", "--batch", "1", cwd=tmp_path)
     assert info.returncode == 0, info.stderr
     assert "batches:          2 of up to 1 members" in info.stdout
