@@ -3,7 +3,7 @@
 import sys
 
 from ._cli_common import _default_compile_cache, _enable_compile_cache, _enable_precision
-from ._errors import SceneError
+from ._errors import RunInterrupted, SceneError
 
 
 def sweep_info(args) -> int:
@@ -46,7 +46,6 @@ def _sweep_from_args(args):
 
 
 def _cmd_sweep(args) -> int:
-    from ._errors import RunInterrupted
     from ._runfile import check_output
     from ._sweep import solve_sweep
 
@@ -105,11 +104,10 @@ def _sweep_from_file(path: str):
     """The scene and members of the sweep in file `path` (its base scene and each
     member's values, zipped)."""
     from ._sweep import Sweep, read_sweep
-    from ._sweep._read import sweep_scene_toml
     from .scene import Scene
 
     data = read_sweep(path)
-    text = sweep_scene_toml(path)
+    text = data.scene_toml
     if not text or not all(data.scenes):
         raise SceneError(
             f"--resume {path!r}: its members were made in Python (no scene in the file); "

@@ -58,3 +58,50 @@ def forces(sim, state_or_u):
 
     gamma = bond_gamma(model, lat, st.intact, st.history)
     return pf.physics.force_density(model, lat, r, gamma), st
+
+
+def pdfrac_command(*args, cache: str) -> list[str]:
+    """A quiet `pdfrac` command line in a child interpreter, with its own compile cache."""
+    import sys
+
+    return [sys.executable, "-m", "pdfrac_jax", *args, "-q", "--compile-cache", cache]
+
+
+def h5_datasets(path, skip=("restart",)) -> dict:
+    """Every dataset of an HDF5 file by name, but those under `skip`."""
+    import h5py
+
+    out = {}
+    with h5py.File(path, "r") as f:
+
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset) and not name.startswith(skip):
+                out[name] = obj[()]
+
+        f.visititems(visit)
+    return out
+
+
+def assert_same_datasets(a, b) -> None:
+    """Two HDF5 files hold the same datasets (restart points aside), bit for bit (text
+    compared as strings: an object array's bytes are pointers)."""
+    da, db = h5_datasets(a), h5_datasets(b)
+    assert sorted(da) == sorted(db)
+    for name in da:
+        x, y = np.asarray(da[name]), np.asarray(db[name])
+        assert x.dtype == y.dtype and x.shape == y.shape, name
+        if x.dtype.kind == "O":
+            assert x.tolist() == y.tolist(), f"{name} differs"
+        else:
+            assert x.tobytes() == y.tobytes(), f"{name} differs"
+
+
+def wait_for(path, timeout: float = 60.0) -> None:
+    """Wait until a child process has made `path`."""
+    import os
+    import time
+
+    end = time.monotonic() + timeout
+    while not os.path.exists(path):
+        assert time.monotonic() < end, f"{path} never appeared"
+        time.sleep(0.02)

@@ -12,6 +12,7 @@ import time
 import h5py
 import numpy as np
 import pytest
+from helpers import assert_same_datasets, h5_datasets, pdfrac_command, wait_for
 
 import pdfrac_jax as pf
 from pdfrac_jax.scene import builtin_scene_text
@@ -19,31 +20,6 @@ from pdfrac_jax.scene import builtin_scene_text
 # 6300 steps of the small plate (2-3 s of stepping, compiled programs cached): long
 # enough to be killed mid-run.
 LONG = builtin_scene_text("small").replace("end = 100e-6", "end = 3000e-6")
-
-
-def _pdfrac(*args, cache):
-    return [sys.executable, "-m", "pdfrac_jax", *args, "-q", "--compile-cache", cache]
-
-
-def _datasets(path, skip=("restart",)):
-    out = {}
-    with h5py.File(path, "r") as f:
-
-        def visit(name, obj):
-            if isinstance(obj, h5py.Dataset) and not name.startswith(skip):
-                out[name] = obj[()]
-
-        f.visititems(visit)
-    return out
-
-
-def _assert_identical(a, b):
-    da, db = _datasets(a), _datasets(b)
-    assert sorted(da) == sorted(db)
-    for name in da:
-        x, y = np.asarray(da[name]), np.asarray(db[name])
-        assert x.dtype == y.dtype and x.shape == y.shape, name
-        assert x.tobytes() == y.tobytes(), f"{name} differs"
 
 
 @pytest.fixture(scope="module")
@@ -54,34 +30,29 @@ def long_run(tmp_path_factory):
     scene.write_text(LONG)
     cache = str(tmp / "xla")
     ref = tmp / "reference.h5"
-    subprocess.run(_pdfrac("run", str(scene), "-o", str(ref), cache=cache), check=True)
+    subprocess.run(pdfrac_command("run", str(scene), "-o", str(ref), cache=cache), check=True)
     return dict(tmp=tmp, scene=scene, cache=cache, reference=ref)
-
-
-def _wait_for(path, timeout=60.0):
-    end = time.monotonic() + timeout
-    while not os.path.exists(path):
-        assert time.monotonic() < end, f"{path} never appeared"
-        time.sleep(0.02)
 
 
 def test_kill_at_random_moments_then_resume_is_bit_identical(long_run, tmp_path):
     rng = random.Random(int(os.environ.get("PDFRAC_KILL_SEED", "14")))
     kills = int(os.environ.get("PDFRAC_KILLS", "3"))
     out = tmp_path / "killed.h5"
-    ref = _datasets(long_run["reference"])
+    ref = h5_datasets(long_run["reference"])
     cache = long_run["cache"]
     args = ["run", str(long_run["scene"]), "-o", str(out), "--restart-every", "0"]
     completed, delays, frames_left = False, [], []
     for attempt in range(kills + 1):
         if attempt == 0 or not out.exists():
-            command = _pdfrac(*args, "--overwrite", cache=cache)
+            command = pdfrac_command(*args, "--overwrite", cache=cache)
         else:
-            command = _pdfrac("run", "--resume", str(out), "--restart-every", "0", cache=cache)
+            command = pdfrac_command(
+                "run", "--resume", str(out), "--restart-every", "0", cache=cache
+            )
         proc = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
         if attempt < kills:
             if attempt == 0:
-                _wait_for(out)
+                wait_for(out)
             delay = rng.uniform(0.0, 0.8) if attempt == 0 else rng.uniform(1.5, 4.0)
             delays.append(round(delay, 3))
             time.sleep(delay)
@@ -108,11 +79,13 @@ def test_kill_at_random_moments_then_resume_is_bit_identical(long_run, tmp_path)
                 break
     if not completed:  # the last kill came too late to matter: finish the run
         subprocess.run(
-            _pdfrac("run", "--resume", str(out), cache=cache), check=True, capture_output=True
+            pdfrac_command("run", "--resume", str(out), cache=cache),
+            check=True,
+            capture_output=True,
         )
     print(f"kill delays (s): {delays}; frames in the file after each kill: {frames_left}")
     assert any(0 < n < len(ref["time"]) for n in frames_left)  # a kill landed mid-run
-    _assert_identical(long_run["reference"], out)
+    assert_same_datasets(long_run["reference"], out)
     with h5py.File(out, "r") as f:
         assert bool(f.attrs["completed"]) and f.attrs["status"] == "completed"
     assert not [p for p in os.listdir(tmp_path) if p.endswith(".partial")]
@@ -124,9 +97,9 @@ def test_signal_stops_at_a_chunk_with_one_line_then_resume_matches(
 ):
     out = tmp_path / "stopped.h5"
     cache = long_run["cache"]
-    args = _pdfrac("run", str(long_run["scene"]), "-o", str(out), cache=cache)
+    args = pdfrac_command("run", str(long_run["scene"]), "-o", str(out), cache=cache)
     proc = subprocess.Popen(args, stderr=subprocess.PIPE, text=True)
-    _wait_for(out)
+    wait_for(out)
     time.sleep(1.0)
     proc.send_signal(signum)
     _, err = proc.communicate(timeout=120)
@@ -139,8 +112,8 @@ def test_signal_stops_at_a_chunk_with_one_line_then_resume_matches(
     assert lines[-1].endswith(f"continue with: pdfrac run --resume {out}")
     run = pf.read_run(str(out))
     assert not run.completed and run.status.startswith(f"interrupted by {name}")
-    subprocess.run(_pdfrac("run", "--resume", str(out), cache=cache), check=True)
-    _assert_identical(long_run["reference"], out)
+    subprocess.run(pdfrac_command("run", "--resume", str(out), cache=cache), check=True)
+    assert_same_datasets(long_run["reference"], out)
 
 
 def test_resume_from_python_continues_the_same_setup(tmp_path):
@@ -163,7 +136,7 @@ def test_resume_from_python_continues_the_same_setup(tmp_path):
         pf.solve(setup, output=str(part))
     sol = pf.solve(setup, output=str(part), resume=True)
     assert int(sol.state.step) == setup.n_steps
-    _assert_identical(whole, part)
+    assert_same_datasets(whole, part)
     other = pf.Scene.from_dict(
         {**scene.to_dict(), "grid": {"spacing": 0.004, "horizon": 0.012}}
     ).build()

@@ -5,12 +5,12 @@ import os
 import random
 import signal
 import subprocess
-import sys
 import time
 
 import h5py
 import numpy as np
 import pytest
+from helpers import assert_same_datasets, pdfrac_command, wait_for
 
 import pdfrac_jax as pf
 from pdfrac_jax.scene import builtin_scene_text
@@ -21,32 +21,8 @@ LONG = builtin_scene_text("small").replace("end = 100e-6", "end = 1000e-6")
 VARY = ["--vary", "load.0.force.1=0.5e9,0.55e9,0.6e9", "--batch", "2"]
 
 
-def _pdfrac(*args, cache):
-    return [sys.executable, "-m", "pdfrac_jax", *args, "-q", "--compile-cache", cache]
-
-
-def _datasets(path):
-    out = {}
-    with h5py.File(path, "r") as f:
-
-        def visit(name, obj):
-            if isinstance(obj, h5py.Dataset) and not name.startswith("restart"):
-                out[name] = obj[()]
-
-        f.visititems(visit)
-    return out
-
-
 def _assert_identical(a, b):
-    da, db = _datasets(a), _datasets(b)
-    assert sorted(da) == sorted(db)
-    for name in da:
-        x, y = np.asarray(da[name]), np.asarray(db[name])
-        assert x.dtype == y.dtype and x.shape == y.shape, name
-        if x.dtype.kind == "O":  # text: compare the strings, not the pointers
-            assert x.tolist() == y.tolist(), f"{name} differs"
-        else:
-            assert x.tobytes() == y.tobytes(), f"{name} differs"
+    assert_same_datasets(a, b)
     assert open(a.with_suffix(".csv")).read() == open(b.with_suffix(".csv")).read()
 
 
@@ -58,16 +34,9 @@ def reference(tmp_path_factory):
     scene.write_text(LONG)
     cache = str(tmp / "xla")
     ref = tmp / "reference.h5"
-    command = _pdfrac("sweep", str(scene), *VARY, "-o", str(ref), cache=cache)
+    command = pdfrac_command("sweep", str(scene), *VARY, "-o", str(ref), cache=cache)
     subprocess.run(command, check=True, capture_output=True)
     return dict(scene=scene, cache=cache, reference=ref)
-
-
-def _wait_for(path, timeout=60.0):
-    end = time.monotonic() + timeout
-    while not os.path.exists(path):
-        assert time.monotonic() < end, f"{path} never appeared"
-        time.sleep(0.02)
 
 
 def test_kill_at_random_moments_then_resume_is_bit_identical(reference, tmp_path):
@@ -75,15 +44,15 @@ def test_kill_at_random_moments_then_resume_is_bit_identical(reference, tmp_path
     kills = int(os.environ.get("PDFRAC_KILLS", "3"))
     out = tmp_path / "killed.h5"
     cache = reference["cache"]
-    start = _pdfrac("sweep", str(reference["scene"]), *VARY, "-o", str(out), cache=cache)
-    again = _pdfrac("sweep", "--resume", str(out), "--restart-every", "0", cache=cache)
+    start = pdfrac_command("sweep", str(reference["scene"]), *VARY, "-o", str(out), cache=cache)
+    again = pdfrac_command("sweep", "--resume", str(out), "--restart-every", "0", cache=cache)
     completed, delays, left = False, [], []
     for attempt in range(kills + 1):
         fresh = attempt == 0 or not out.exists()
         command = start + ["--restart-every", "0", "--overwrite"] if fresh else again
         proc = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
         if attempt < kills:
-            _wait_for(out)
+            wait_for(out)
             delay = rng.uniform(0.5, 3.0) if attempt == 0 else rng.uniform(2.0, 5.0)
             delays.append(round(delay, 3))
             time.sleep(delay)
@@ -117,9 +86,9 @@ def test_signal_stops_at_a_chunk_with_one_line_then_resume_matches(
 ):
     out = tmp_path / "stopped.h5"
     cache = reference["cache"]
-    command = _pdfrac("sweep", str(reference["scene"]), *VARY, "-o", str(out), cache=cache)
+    command = pdfrac_command("sweep", str(reference["scene"]), *VARY, "-o", str(out), cache=cache)
     proc = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
-    _wait_for(out)
+    wait_for(out)
     time.sleep(1.0)
     proc.send_signal(signum)
     _, err = proc.communicate(timeout=120)
@@ -133,7 +102,7 @@ def test_signal_stops_at_a_chunk_with_one_line_then_resume_matches(
     assert lines[-1].endswith(f"continue with: pdfrac sweep --resume {out}")
     data = pf.read_sweep(str(out))
     assert not data.completed and data.file_status.startswith(f"interrupted by {name}")
-    resumed = _pdfrac("sweep", "--resume", str(out), cache=cache)
+    resumed = pdfrac_command("sweep", "--resume", str(out), cache=cache)
     subprocess.run(resumed, check=True, capture_output=True)
     _assert_identical(reference["reference"], out)
 

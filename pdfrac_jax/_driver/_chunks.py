@@ -19,6 +19,8 @@ import dataclasses
 import time as _time
 from typing import Any
 
+from .._errors import RunInterrupted
+
 
 def chunk_ends(save_steps, n_steps: int, check_every: int) -> list[int]:
     """Chunk boundaries: every save step, with each gap split into equal chunks <= check_every.
@@ -82,6 +84,20 @@ class ChunkClock:
     @property
     def ms_per_step(self) -> float:
         return 1e3 * self.steady / self.steady_steps if self.steady_steps else float("nan")
+
+
+def interruption(stop, target: int, n_steps: int, dt: float, writer, within: str = ""):
+    """The RunInterrupted of a run or sweep stopped by `stop`'s signal after the chunk
+    ending at `target` (`within`: where in a sweep, e.g. " in batch 2 of 3")."""
+    name = stop.signal_name
+    where = f" (restart point in {writer.path})" if writer is not None else ""
+    return RunInterrupted(
+        f"interrupted by {name} at step {target} of {n_steps}{within} "
+        f"(t = {target * dt:.6g} s){where}",
+        step=target,
+        time=target * dt,
+        signal_name=name,
+    )
 
 
 def drive_chunks(

@@ -7,7 +7,7 @@ import time as _time
 import jax
 import numpy as np
 
-from .._errors import RunInterrupted, SimulationError
+from .._errors import SimulationError
 from .._fields import ENERGY_NAMES
 from .._runfile import H5Writer
 from .._runfile._reader import reactions_by_name
@@ -21,7 +21,7 @@ from ._checks import (
     check_start_finite,
     energy_check,
 )
-from ._chunks import ChunkClock, chunk_ends, drive_chunks
+from ._chunks import ChunkClock, chunk_ends, drive_chunks, interruption
 from ._frames import _frame_program
 from ._saveat import SaveAt
 from ._solution import Solution
@@ -65,32 +65,31 @@ def _progress_printer(stream=sys.stderr):
     return report
 
 
+@dataclasses.dataclass
 class _RunProgram:
     """A single run's side of the chunk loop (see `_chunks.py`): a non-finite state or a
-    broken energy balance raises, frames go to the writer and `on_frame`."""
+    broken energy balance raises, frames go to the writer and `on_frame`. `step0`: the
+    step count of the run's start state."""
 
-    def __init__(
-        self,
-        sim,
-        saveat,
-        on_frame,
-        energy_tolerance,
-        keep_frames,
-        writer,
-        report,
-        n_steps,
-        step0,
-        stop,
-        advance_steps,
-    ):
-        self.sim, self.saveat, self.on_frame = sim, saveat, on_frame
-        self.energy_tolerance, self.keep_frames, self.writer = energy_tolerance, keep_frames, writer
-        self.report, self.n_steps, self.step0, self.stop = report, n_steps, step0, stop
-        self.advance_steps = advance_steps
-        self.dt = float(sim.dt)
-        self.check_energy = energy_tolerance > 0 and sim.track_energy
-        self.times, self.frames, self.steps = [], [], []
-        self.clock = ChunkClock()
+    sim: Simulation
+    saveat: SaveAt
+    on_frame: object
+    energy_tolerance: float
+    keep_frames: bool
+    writer: H5Writer | None
+    report: object
+    n_steps: int
+    step0: int
+    stop: object
+    advance_steps: object
+    times: list = dataclasses.field(default_factory=list)
+    frames: list = dataclasses.field(default_factory=list)
+    steps: list = dataclasses.field(default_factory=list)
+    clock: ChunkClock = dataclasses.field(default_factory=ChunkClock)
+
+    def __post_init__(self):
+        self.dt = float(self.sim.dt)
+        self.check_energy = self.energy_tolerance > 0 and self.sim.track_energy
 
     def advance(self, state, n):
         return self.advance_steps(self.sim, state, n)
@@ -158,15 +157,7 @@ class _RunProgram:
             self.writer.write_restart(host_state(state))
 
     def interrupted(self, target):
-        dt, name = self.dt, self.stop.signal_name
-        where = f" (restart point in {self.writer.path})" if self.writer is not None else ""
-        raise RunInterrupted(
-            f"interrupted by {name} at step {target} of {self.n_steps} "
-            f"(t = {target * dt:.6g} s){where}",
-            step=target,
-            time=target * dt,
-            signal_name=name,
-        )
+        raise interruption(self.stop, target, self.n_steps, self.dt, self.writer)
 
 
 def run_chunks(
@@ -194,17 +185,17 @@ def run_chunks(
     report = _progress_printer() if progress is True else (progress or None)
     t_start = _time.perf_counter()
     program = _RunProgram(
-        sim,
-        saveat,
-        on_frame,
-        energy_tolerance,
-        keep_frames,
-        writer,
-        report,
-        n_steps,
-        int(state.step) - done,
-        stop,
-        advance_steps,
+        sim=sim,
+        saveat=saveat,
+        on_frame=on_frame,
+        energy_tolerance=energy_tolerance,
+        keep_frames=keep_frames,
+        writer=writer,
+        report=report,
+        n_steps=n_steps,
+        step0=int(state.step) - done,
+        stop=stop,
+        advance_steps=advance_steps,
     )
     clock = program.clock
     check_start_finite(state)

@@ -6,8 +6,8 @@ import jax
 import numpy as np
 
 from .._driver._checks import ENERGY_CHECK_FROM, balance
+from .._driver._chunks import interruption
 from .._driver._loop import host_state
-from .._errors import RunInterrupted
 from .._fields import ENERGY_NAMES
 from ._programs import batch_advance, batch_balance, batch_first_nonfinite, batch_frame
 
@@ -99,15 +99,8 @@ class Batch:
 
     def interrupted(self, target):
         run = self.run
-        name, dt = run.stop.signal_name, run.dt
-        where = f" (restart point in {run.writer.path})" if run.writer is not None else ""
-        raise RunInterrupted(
-            f"interrupted by {name} at step {target} of {run.n_steps} in batch "
-            f"{self.index + 1} of {run.n_batch} (t = {target * dt:.6g} s){where}",
-            step=target,
-            time=target * dt,
-            signal_name=name,
-        )
+        within = f" in batch {self.index + 1} of {run.n_batch}"
+        raise interruption(run.stop, target, run.n_steps, run.dt, run.writer, within)
 
     def close(self) -> None:
         """Each member's outcome, in memory and in the file."""

@@ -21,7 +21,8 @@ class SweepData:
     {name: [n_members, n_frames]} (J/m), field_times {name: [n_saved]} (s), the summary
     table {column: [n_members]}, node coordinates x, y (m), the file's outcome, and with
     prescribed motion the reactions {"force", "displacement": [n_members, n_frames,
-    n_motions, d], "names", "kinds", "components"}."""
+    n_motions, d], "names", "kinds", "components"}; scene_toml: the base scene's TOML
+    ("" for members made in Python)."""
 
     path: str
     x: np.ndarray
@@ -40,6 +41,7 @@ class SweepData:
     completed: bool
     file_status: str
     reactions: dict = dataclasses.field(default_factory=dict)
+    scene_toml: str = ""
 
     @property
     def n_members(self) -> int:
@@ -81,13 +83,6 @@ def _text(values) -> list[str]:
     return [v.decode() if isinstance(v, bytes) else str(v) for v in values]
 
 
-def sweep_scene_toml(path: str) -> str:
-    """The base scene's TOML text of a sweep file ("" for members made in Python)."""
-    with _open(path) as f:
-        text = f["scene"][()]
-        return text.decode() if isinstance(text, bytes) else str(text)
-
-
 def read_sweep(path: str) -> SweepData:
     """Read a sweep file written by `solve_sweep(..., output=path)` or `pdfrac sweep`
     (fields stay in the file: `SweepData.field` and `member_run` read them)."""
@@ -122,4 +117,5 @@ def read_sweep(path: str) -> SweepData:
             completed=bool(f.attrs.get("completed", False)),
             file_status=str(f.attrs.get("status", "")),
             reactions=read_reaction_table(f),
+            scene_toml=_text([f["scene"][()]])[0],
         )

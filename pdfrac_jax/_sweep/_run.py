@@ -2,6 +2,7 @@
 scan, through the chunk loop that single runs use (restart points, resume, signals)."""
 
 import contextlib
+import dataclasses
 import time as _time
 
 import jax
@@ -9,7 +10,6 @@ import numpy as np
 
 from .._driver._chunks import ChunkClock, chunk_ends, drive_chunks
 from .._driver._frames import _frame
-from .._driver._loop import host_state
 from .._driver._signals import stop_on_signals
 from .._driver._solve import state_from_host
 from .._errors import RunFileError
@@ -21,6 +21,7 @@ from ._file import SweepWriter
 from ._members import Sweep, _check_csv, _member_bytes, batch_size_for, n_batches
 from ._programs import _place, member_mesh
 from ._progress import _sweep_progress
+from ._read import _text
 from ._solution import SweepSolution
 from ._summary import summarize, write_csv
 
@@ -151,12 +152,12 @@ def solve_sweep(
 
 def _restart_template(sweep: Sweep, rows: int) -> dict:
     """A restart point's arrays for a batch of `rows` members (zeros: only the shapes
-    and dtypes count)."""
-    point = {
-        f"state_{name}": np.zeros((rows,) + value.shape[1:], value.dtype)
-        for name, value in host_state(sweep.states).items()
-        if value is not None
-    }
+    and dtypes count, read from the members' states without fetching them)."""
+    point = {}
+    for field in dataclasses.fields(sweep.states):
+        value = getattr(sweep.states, field.name)
+        if value is not None:
+            point[f"state_{field.name}"] = np.zeros((rows,) + value.shape[1:], value.dtype)
     point.update({f"flag_{name}": np.zeros(rows, np.int64) for name in FLAGS})
     return point
 
@@ -165,7 +166,7 @@ def _resumable(writer: SweepWriter, sweep: Sweep, batch_size, n_dev: int) -> int
     """The batch size of the sweep in `writer`, after checking that `sweep` is its sweep."""
     f, path = writer.file, writer.path
     try:
-        texts = [s.decode() if isinstance(s, bytes) else s for s in f["members/scene"][:]]
+        texts = _text(f["members/scene"][:])
         mine = ["" if s is None else s.to_toml() for s in sweep.scenes]
         why = ""
         if int(f.attrs["n_members"]) != sweep.n_members:
@@ -231,7 +232,7 @@ class _SweepRun:
     def load_finished(self) -> None:
         """A resumed sweep's results so far, read back from its file."""
         f = self.writer.file
-        self.status = [s.decode() if isinstance(s, bytes) else s for s in f["members/status"][:]]
+        self.status = _text(f["members/status"][:])
         self.nonfinite = f["members/nonfinite_step"][:].astype(np.int64)
         for key in self.energy:
             self.energy[key][:] = f[f"energies/{key}"][:]
