@@ -13,6 +13,7 @@ from . import nondim as nondim
 from . import physics as physics
 from . import scene as scene
 from . import study as study
+from ._adjoint import ReversibleAdjoint as ReversibleAdjoint
 from ._conditions import NoFailRegion as NoFailRegion
 from ._conditions import PrescribedMotion as PrescribedMotion
 from ._degradation import AbstractDegradation as AbstractDegradation

@@ -92,12 +92,24 @@ def force_density(
     dg: g'(r) per offset when the caller already has it (the stepper shares the work of
     g and g' for the energy sums).
     """
-    coef = 2.0 * kernel(model, lattice) * lattice.node_volume() / jnp.sqrt(lattice.bond_lengths())
-    e = lattice.unit_vectors
+    coef = force_coefficients(model, lattice)
     mags = []
     for k in range(len(lattice.offsets)):
         slope = model.potential.dg(r[k]) if dg is None else dg[k]
         mags.append(coef[k] * gamma[k] * slope)
+    return bond_divergence(lattice, mags)
+
+
+def force_coefficients(model: Model, lattice: Lattice) -> Float[Array, " bonds"]:
+    """2 rho_eps V / sqrt(L) per offset: a bond's force magnitude over gamma g'(r)."""
+    return 2.0 * kernel(model, lattice) * lattice.node_volume() / jnp.sqrt(lattice.bond_lengths())
+
+
+def bond_divergence(lattice: Lattice, mags: list) -> Float[Array, "dim *grid"]:
+    """sum_k e_k (m_k(x) - m_k(x - o_k)) at each node: bond magnitudes m_k (on the grid
+    or the extended domain) to node vectors. The force is this of its bond magnitudes;
+    the transpose of `bond_r` is minus this of r / sqrt(L) (the reversible adjoint's)."""
+    e = lattice.unit_vectors
     # The bond k at i pushes i by +e_k mag and i + o_k by -e_k mag. Each node gathers
     # its reverse share by a shifted read of mag (no scatter), one component at a time
     # (a stacked [d, *grid] force per bond makes XLA redo the bond's work per component).

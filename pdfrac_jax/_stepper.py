@@ -90,83 +90,19 @@ def step(sim: Simulation, state: State) -> State:
     `_conditions._motion`); bonds of a no-fail region keep their state through the
     law's update.
     """
-    model, lattice, dt = sim.model, sim.lattice, sim.dt
-    law = model.degradation
-    r_c = model.potential.critical_r
-    n_off = len(lattice.offsets)
-
-    v_half = state.v + 0.5 * dt * state.a
-    du = dt * v_half
-    u = state.u + du
-    if sim.motions:  # the held dofs' u', and their displacement in the step
-        u = hold_positions(sim.motions, state.u, u, state.time, dt)
-        du = u - state.u
-    # Bonds on the extended domain (grid + halo, no bonds in the halo): the force then
-    # reads reverse bonds by slicing instead of padding each bond array (-23% per step).
-    r = bond_r(lattice, u, extended=True)
-    intact_ext = lattice.pad(state.intact, fill=False)
-    history_ext = None if state.history is None else lattice.pad(state.history)
-    protected = None
-    if sim.no_fail is not None:
-        protected = sim.no_fail.protected_on_box(lattice)
-    intact_k, history_k, gamma_new, slopes = [], [], [], []
-    # Energy released by degradation, per node (each half bond at its first node): the
-    # step reduces nothing; `advance` sums the pending arrays once per call (a reduction
-    # per step cost ~1.5 ms of a 4.3 ms float32 step on the paper grid).
-    released = jnp.zeros(lattice.shape, u.dtype)
-    w = pair_energy_weight(model, lattice)
-    for k in range(n_off):
-        hist_old = None if history_ext is None else history_ext[k]
-        ok, hist = law.update(intact_ext[k], hist_old, r[k], r_c, dt)
-        if protected is not None:
-            ok, hist = hold_bonds_on_box(
-                sim.no_fail, lattice, protected, k, intact_ext[k], hist_old, ok, hist
-            )
-        gam = law.gamma(ok, hist, r_c).astype(u.dtype)
-        if sim.track_energy:
-            energy, slope = model.potential.g_and_dg(r[k])
-            gam_old = law.gamma(intact_ext[k], hist_old, r_c).astype(u.dtype)
-            released = released + lattice.interior(w[k] * (gam_old - gam) * energy)
-        else:
-            slope = model.potential.dg(r[k])
-        slopes.append(slope)
-        intact_k.append(lattice.interior(ok))
-        history_k.append(None if hist is None else lattice.interior(hist))
-        gamma_new.append(gam)
+    dt = sim.dt
+    u, du, v_half = drift(sim, state.u, state.v, state.a, state.time)
+    intact, history, force, released = bond_update(sim, u, state.intact, state.history)
     # time = step x dt, not a running sum: float32 sums drift (99.99984 us after 210 steps
     # of a 100 us run), a product is off by one rounding.
     t_new = (state.step + 1).astype(dt.dtype) * dt
-    b_new = body_force(sim.loads, t_new, u)
-    a = (force_density(model, lattice, r, gamma_new, slopes) + b_new) * (1.0 / model.density)
-    a = jnp.where(lattice.material, a, 0.0)
-    v = v_half + 0.5 * dt * a
-    if sim.motions:
-        v = hold_velocities(sim.motions, state.u, v, state.time, dt)
-
+    a, v = kick(sim, state.u, v_half, force, state.time, t_new)
     pending_work = state.pending_external_work
     pending_damage = state.pending_damage_energy
     if sim.track_energy:
-        b_old = body_force(sim.loads, state.time, u)
-        # The lab-frame displacement increment (the frame's share adds V dt).
-        du_lab = sim.absolute(du, dt)
-        power = 0.5 * (b_old + b_new) * du_lab
-        # Components added one by one: jnp.sum(axis=0) becomes a YNNPACK reduction on
-        # CPU that took 1.8 ms/step on the paper grid; this stays in a loop fusion.
-        work = lattice.node_volume() * sum(power[c] for c in range(lattice.dim))
-        pending_work = pending_work + work
-        if sim.motions:
-            pending_work = add_reaction_work(
-                sim.motions,
-                model.density,
-                lattice.node_volume(),
-                state.v,
-                v,
-                state.a,
-                a,
-                du,
-                state.time,
-                pending_work,
-            )
+        pending_work = step_work(
+            sim, pending_work, (state.v, state.a), (v, a), du, state.time, t_new
+        )
         pending_damage = pending_damage + released
     return eqx.tree_at(
         lambda s: (
@@ -185,8 +121,8 @@ def step(sim: Simulation, state: State) -> State:
             u,
             v,
             a,
-            jnp.stack(intact_k),
-            None if state.history is None else jnp.stack(history_k),
+            intact,
+            history,
             t_new,
             state.step + 1,
             pending_work,
@@ -194,6 +130,100 @@ def step(sim: Simulation, state: State) -> State:
         ),
         is_leaf=lambda x: x is None,
     )
+
+
+# The step's pieces, each also differentiated by the reversible adjoint
+# (`pdfrac_jax._adjoint`): the node-level ones by autodiff, the bond pass by hand.
+def drift(sim: Simulation, u, v, a, time):
+    """The first half kick and the drift: (u', du = u' - u, the free v_half); held dofs
+    move as their conditions say."""
+    dt = sim.dt
+    v_half = v + 0.5 * dt * a
+    du = dt * v_half
+    u_new = u + du
+    if sim.motions:  # the held dofs' u', and their displacement in the step
+        u_new = hold_positions(sim.motions, u, u_new, time, dt)
+        du = u_new - u
+    return u_new, du, v_half
+
+
+def bond_update(sim: Simulation, u, intact, history):
+    """The bond pass at u': the law's update of (intact, history) from r(u'), the internal
+    force density at u' with the new gamma, and the energy the degradation released per
+    node (None without energy tracking)."""
+    model, lattice, dt = sim.model, sim.lattice, sim.dt
+    law = model.degradation
+    r_c = model.potential.critical_r
+    # Bonds on the extended domain (grid + halo, no bonds in the halo): the force then
+    # reads reverse bonds by slicing instead of padding each bond array (-23% per step).
+    r = bond_r(lattice, u, extended=True)
+    intact_ext = lattice.pad(intact, fill=False)
+    history_ext = None if history is None else lattice.pad(history)
+    protected = None
+    if sim.no_fail is not None:
+        protected = sim.no_fail.protected_on_box(lattice)
+    intact_k, history_k, gamma_new, slopes = [], [], [], []
+    # Energy released by degradation, per node (each half bond at its first node): the
+    # step reduces nothing; `advance` sums the pending arrays once per call (a reduction
+    # per step cost ~1.5 ms of a 4.3 ms float32 step on the paper grid).
+    released = jnp.zeros(lattice.shape, u.dtype) if sim.track_energy else None
+    w = pair_energy_weight(model, lattice)
+    for k in range(len(lattice.offsets)):
+        hist_old = None if history_ext is None else history_ext[k]
+        ok, hist = law.update(intact_ext[k], hist_old, r[k], r_c, dt)
+        if protected is not None:
+            ok, hist = hold_bonds_on_box(
+                sim.no_fail, lattice, protected, k, intact_ext[k], hist_old, ok, hist
+            )
+        gam = law.gamma(ok, hist, r_c).astype(u.dtype)
+        if sim.track_energy:
+            energy, slope = model.potential.g_and_dg(r[k])
+            gam_old = law.gamma(intact_ext[k], hist_old, r_c).astype(u.dtype)
+            released = released + lattice.interior(w[k] * (gam_old - gam) * energy)
+        else:
+            slope = model.potential.dg(r[k])
+        slopes.append(slope)
+        intact_k.append(lattice.interior(ok))
+        history_k.append(None if hist is None else lattice.interior(hist))
+        gamma_new.append(gam)
+    force = force_density(model, lattice, r, gamma_new, slopes)
+    new_history = None if history is None else jnp.stack(history_k)
+    return jnp.stack(intact_k), new_history, force, released
+
+
+def kick(sim: Simulation, u_old, v_half, force, time, t_new):
+    """The second half kick: (a', v') from the force density at u' and b(t + dt); held
+    dofs get their conditions' velocities (u_old: the step's start, which a
+    displacement condition's v_half needs)."""
+    b_new = body_force(sim.loads, t_new, u_old)
+    a = (force + b_new) * (1.0 / sim.model.density)
+    a = jnp.where(sim.lattice.material, a, 0.0)
+    v = v_half + 0.5 * sim.dt * a
+    if sim.motions:
+        v = hold_velocities(sim.motions, u_old, v, time, sim.dt)
+    return a, v
+
+
+def step_work(sim: Simulation, pending, old, new, du, time, t_new):
+    """`pending` (per node) plus the step's external work: the body force's trapezoid
+    V (b + b')/2 . du in the lab frame, and the work of the held dofs' conditions; old
+    and new: (v, a) at the step's start and end."""
+    lattice = sim.lattice
+    b_old = body_force(sim.loads, time, du)
+    b_new = body_force(sim.loads, t_new, du)
+    # The lab-frame displacement increment (the frame's share adds V dt).
+    du_lab = sim.absolute(du, sim.dt)
+    power = 0.5 * (b_old + b_new) * du_lab
+    # Components added one by one: jnp.sum(axis=0) becomes a YNNPACK reduction on
+    # CPU that took 1.8 ms/step on the paper grid; this stays in a loop fusion.
+    pending = pending + lattice.node_volume() * sum(power[c] for c in range(lattice.dim))
+    if sim.motions:
+        (v_old, a_old), (v_new, a_new) = old, new
+        volume = lattice.node_volume()
+        pending = add_reaction_work(
+            sim.motions, sim.model.density, volume, v_old, v_new, a_old, a_new, du, time, pending
+        )
+    return pending
 
 
 def _is_finite(state: State):

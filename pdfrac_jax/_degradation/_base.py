@@ -7,6 +7,7 @@ recalibrated.
 """
 
 import abc
+from typing import ClassVar
 
 import equinox as eqx
 import jax
@@ -43,6 +44,15 @@ class AbstractDegradation(eqx.Module):
         self, intact: Bool[Array, "..."], history, r: Float[Array, "..."], r_c, dt
     ) -> tuple[Bool[Array, "..."], Float[Array, "..."] | None]:
         """New (intact, history) after the bonds reached r over a step dt."""
+
+    def previous_history(self, history, r: Float[Array, "..."], r_c, dt):
+        """The history before `update` made `history` from bond values r over dt: the
+        reversible adjoint runs the steps backwards with it. Laws whose update forgets
+        its input say why in `irreversible` instead (the default keeps no history)."""
+        return history
+
+    #: Why the law's update cannot be undone (None: it can; `previous_history`).
+    irreversible: ClassVar[str | None] = None
 
     def gamma(self, intact: Bool[Array, "..."], history, r_c) -> Float[Array, "..."]:
         """Degradation factor; the default is 1 for intact and 0 for broken bonds."""

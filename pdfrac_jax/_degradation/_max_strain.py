@@ -25,6 +25,11 @@ class MaxStrainDegradation(AbstractDegradation):
         self.onset_ratio = jnp.asarray(onset_ratio)
         self.broken_ratio = jnp.asarray(broken_ratio)
 
+    irreversible = (
+        "its history is the largest r seen, and a maximum forgets the value it replaced, so "
+        "the steps cannot be run backwards from the last state"
+    )
+
     def init_history(self, r):
         return r
 

@@ -43,5 +43,8 @@ class TimeIntegratedDegradation(AbstractDegradation):
         history = history + dt * jnp.maximum(r - self.onset_ratio * r_c, 0.0)
         return intact & (history < self.failure_integral), history
 
+    def previous_history(self, history, r, r_c, dt):
+        return history - dt * jnp.maximum(r - self.onset_ratio * r_c, 0.0)
+
     def gamma(self, intact, history, r_c):
         return jnp.where(intact, smooth_cutoff(history / self.failure_integral), 0.0)

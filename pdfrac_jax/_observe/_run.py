@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 from jax import lax
 
+from .._adjoint import ReversibleAdjoint, check_reversible, reversible_observe
 from .._state import State
 from .._stepper import Simulation, fold, step
 
@@ -30,6 +31,7 @@ def observe(
     block: int | None = None,
     checkpoints: int | None = None,
     checkpoint_steps: bool = True,
+    adjoint=None,
 ) -> dict:
     """Run a Setup and return its observables at steps 0, every, 2 every, ..., n_steps.
 
@@ -53,6 +55,10 @@ def observe(
             RecursiveCheckpointAdjoint): memory ~ checkpoints states, more recomputation.
         checkpoint_steps: also checkpoint each step (memory ~ one state per step of an
             interval instead of all of a step's intermediates; one more forward pass).
+        adjoint: None (the checkpointed reverse mode above, forward mode too), or
+            `ReversibleAdjoint()`: reverse mode by running the steps backwards, about
+            three forward runs of time and a few states of memory for any number of
+            steps (block, checkpoints and checkpoint_steps then do not apply).
 
     Returns:
         {name: array [n_steps // every + 1, ...]} (the value at step 0 first).
@@ -72,9 +78,17 @@ def observe(
         block = n_obs if n_obs <= 16 else math.isqrt(n_obs - 1) + 1
     block = max(1, min(block, n_obs))
     state = setup.state if state is None else state
+    if adjoint is not None:
+        if not isinstance(adjoint, ReversibleAdjoint):
+            raise TypeError(f"observe(adjoint={adjoint!r}): give None or ReversibleAdjoint().")
+        sim = check_reversible(setup.simulation, observables)
+        return _observe_reversible((sim, state, observables), adjoint, every, n_obs)
     return _observe(
         setup.simulation, state, observables, every, n_obs, block, checkpoints, checkpoint_steps
     )
+
+
+_observe_reversible = eqx.filter_jit(reversible_observe)
 
 
 @eqx.filter_jit

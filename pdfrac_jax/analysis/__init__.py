@@ -1,5 +1,6 @@
 """Analysis of runs: reading a run file, crack read-outs, and the seed's section-9 figures."""
 
+from .._adjoint import reversal_error as reversal_error
 from .._runfile import RunData as RunData
 from .._runfile import read_run as read_run
 from ._cracks import CRACK_THRESHOLD as CRACK_THRESHOLD
