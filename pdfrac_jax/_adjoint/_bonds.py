@@ -16,6 +16,7 @@ broke in the step being marked by the forward run.
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+from jax import lax
 
 from .._model import bond_divergence, bond_r, force_coefficients, pair_energy_weight
 
@@ -58,19 +59,22 @@ def _bond_terms(params, k, r, hist_old, ok_old, ok_new, protected, track_energy)
     return coef[k] * gam * slope, hist, released
 
 
-def reverse_bond_pass(sim, params, u, intact, history, broke, cot_force, cot_history, cot_released):
+def reverse_bond_pass(
+    sim, params, u, intact_ext, history, broke_ext, cot_force, cot_history, cot_released
+):
     """The bond pass of the step that ended at u (= u'), backwards.
 
     Arguments:
         sim: the Simulation; params: `bond_parameters(sim)` (their cotangents returned).
-        u: u' [d, *grid]; intact, history: the bond state after the step; broke: the
-            bonds that broke in it [n_offsets, *grid].
+        u: u' [d, *grid]; intact_ext, history: the bond state after the step (the mask
+            on the extended domain, [n_offsets, *extended grid]); broke_ext: the bonds
+            that broke in it (extended too: the backward pass pads masks once a run).
         cot_force: the cotangent of the force density [d, *grid]; cot_history: of the
             new history (None without one); cot_released: of the released energy per
             node [*grid] (the damage energy's cotangent; zeros without energy tracking).
 
     Returns:
-        (force at u with the given bond state, intact and history before the step,
+        (force at u with the given bond state, intact_ext and history before the step,
         cotangent of u, cotangent of the history before the step, cotangent of params).
     """
     lattice = sim.lattice
@@ -78,20 +82,20 @@ def reverse_bond_pass(sim, params, u, intact, history, broke, cot_force, cot_his
     r = bond_r(lattice, u, extended=True)
     r_of_cot = bond_r(lattice, cot_force, extended=True)
     sqrt_L = jnp.sqrt(lattice.bond_lengths())
-    intact_ext = lattice.pad(intact, fill=False)
-    old_ext = lattice.pad(intact | broke, fill=False)
+    old_ext = intact_ext | broke_ext
     hist_ext = None if history is None else lattice.pad(history)
     cot_hist_ext = None if history is None else lattice.pad(cot_history)
     cot_released_ext = lattice.pad(cot_released)
     protected = _protected_extended(sim) if sim.no_fail is not None else None
     r_c = sim.model.potential.critical_r
+    coef = force_coefficients(sim.model, lattice)
     mags, cot_r, hist_old_k, cot_hist_old_k = [], [], [], []
     cot_params = jax.tree.map(jnp.zeros_like, eqx.filter(params, eqx.is_inexact_array))
     for k in range(len(lattice.offsets)):
         prot = None if protected is None else protected[k]
         hist_old = None
         if hist_ext is not None:
-            hist_old = law.previous_history(hist_ext[k], r[k], r_c, sim.dt)
+            hist_old = law.previous_history(intact_ext[k], hist_ext[k], r[k], r_c, sim.dt)
             if prot is not None:
                 hist_old = jnp.where(prot, hist_ext[k], hist_old)
             hist_old_k.append(lattice.interior(hist_old))
@@ -99,20 +103,30 @@ def reverse_bond_pass(sim, params, u, intact, history, broke, cot_force, cot_his
         def terms(p, r_k, h_old, k=k, prot=prot):
             return _bond_terms(p, k, r_k, h_old, old_ext[k], intact_ext[k], prot, sim.track_energy)
 
-        (mag, _, _), vjp = eqx.filter_vjp(terms, params, r[k], hist_old)
+        _, vjp = eqx.filter_vjp(terms, params, r[k], hist_old)
         cot_mag = -sqrt_L[k] * r_of_cot[k]
         cot_h = None if hist_ext is None else cot_hist_ext[k]
         p_bar, r_bar, h_bar = vjp((cot_mag, cot_h, cot_released_ext))
         cot_params = jax.tree.map(jnp.add, cot_params, eqx.filter(p_bar, eqx.is_inexact_array))
-        mags.append(mag)
+        # The force as the forward step computes it, bit for bit (the VJP's own primal
+        # differs in the last bits, and the fixed-point reversal needs the same integers).
+        gam = law.gamma(intact_ext[k], None if hist_ext is None else hist_ext[k], r_c)
+        if sim.track_energy:
+            slope = sim.model.potential.g_and_dg(r[k])[1]
+        else:
+            slope = sim.model.potential.dg(r[k])
+        mags.append(coef[k] * gam.astype(u.dtype) * slope)
         cot_r.append(r_bar / sqrt_L[k])
         if h_bar is not None:
             cot_hist_old_k.append(lattice.interior(h_bar))
-    # One divergence of both (force and u's cotangent): the bond terms then have one
-    # consumer each, and XLA computes them inside it instead of storing them (g and g'
-    # stored per bond made the backward step 3x slower in a fused scan).
-    both = bond_divergence(lattice, [jnp.stack([m, -c]) for m, c in zip(mags, cot_r, strict=True)])
-    force, cot_u = both[:, 0], both[:, 1]
+    # The force by the forward step's own expression (`bond_divergence` of the same
+    # magnitudes): any other grouping rounds differently, and the fixed-point reversal
+    # needs the forward's integers back.
+    force = bond_divergence(lattice, mags)
+    # r's cotangents stored once per bond: read inline, XLA redid the whole per-bond
+    # transpose for each component and each end of the bond (20 ms a step on the paper grid).
+    stored = lax.optimization_barrier(jnp.stack(cot_r))
+    cot_u = -bond_divergence(lattice, [stored[k] for k in range(len(cot_r))])
     prev_history = None if history is None else jnp.stack(hist_old_k)
     cot_prev_history = None if history is None else jnp.stack(cot_hist_old_k)
-    return force, intact | broke, prev_history, cot_u, cot_prev_history, cot_params
+    return force, old_ext, prev_history, cot_u, cot_prev_history, cot_params

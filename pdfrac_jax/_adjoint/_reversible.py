@@ -1,70 +1,57 @@
 """Reverse mode by running the steps backwards: no stored states, one bond pass a step.
 
-Velocity Verlet is time-reversible: from the state after step n, u_(n-1) = u_n - dt
-v_half with v_half = w_n - dt a_n (w_n: the next step's v_half), and a_n = F(u_n)/rho.
-Breaking is monotone, so the step at which each bond broke (recorded by the forward run,
-a small integer per bond) restores the mask, and the time-integrated law's history is
-its sum less the step's increment (`AbstractDegradation.previous_history`). The backward
-pass rebuilds each state in turn and, at u_n, does in one hand-written pass the force
-a_n needs and the transpose of the step's bond pass (`_bonds`); the node-level pieces of
-the step (`drift`, `kick`, `step_work`) are differentiated by autodiff. Memory: the
-first and last states, the break steps and the cotangents, whatever the number of steps.
-
-The rebuilt states are exact in exact arithmetic; in floating point they differ from
-the forward ones by rounding that the dynamics amplify (`reversal_error` measures it).
+The forward run is velocity Verlet in fixed point (`_fixed`), which the backward pass
+undoes bit for bit: from the state after step n, U_(n-1) = U_n - V_half with V_half =
+W_n - 2 R(a_n dt^2 / 2q) (W_n: the next step's V_half) and a_n = F(u_n)/rho. Breaking is
+monotone, so the step at which each bond broke (recorded by the forward run, a small
+integer per bond) restores the mask, and the time-integrated law's history, kept on a
+grid, is its sum less the step's increment (`AbstractDegradation.previous_history`).
+The backward pass rebuilds each state in turn and, at u_n, does in one hand-written pass
+the force a_n needs and the transpose of the step's bond pass (`_bonds`); the node-level
+pieces of the step (`drift`, `kick`, `step_work`) are differentiated by autodiff, the
+rounding to the grid taken as the identity. Memory: the first and last states, the break
+steps and the cotangents, whatever the number of steps.
 """
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jax import lax
 
 from .._errors import SceneError
 from .._state import State
-from .._stepper import Simulation, drift, fold, kick, step, step_work
+from .._stepper import Simulation, drift, fold, kick, step_work
 from ._bonds import bond_parameters, reverse_bond_pass
-from ._rebuild import previous_u, rebuilt_state, step_back
+from ._fixed import fixed_point_simulation, fixed_step, fixed_step_back, to_fixed
+from ._rebuild import rebuilt_state
 
 
 class ReversibleAdjoint(eqx.Module):
     """Reverse mode through `observe` by running the steps backwards (see the module).
 
-    About three forward runs of time and a few states of memory whatever the number of
+    About 2.5 forward runs of time and a few states of memory whatever the number of
     steps, for the laws whose update can be undone (instant breaking, the time-integrated
-    law, no degradation; not the max-strain law). Reverse mode only: `jax.jvp` and
-    `jax.jacfwd` need the checkpointed adjoint (observe's default). The time step dt is
-    not differentiated. With prescribed motion, the conditions' work is not tracked
-    (Energy("external_work"), ("damage") and ("residual") are refused there).
+    law, no degradation; not the max-strain law, `irreversible` says why). The forward run
+    is computed in fixed point (`pdfrac_jax._adjoint._fixed`): its values differ from the
+    default adjoint's float run by the rounding to the grid, and the backward pass meets
+    every forward state exactly. Reverse mode only: `jax.jvp` and `jax.jacfwd` need the
+    default (checkpointed) adjoint. The time step dt is not differentiated. With
+    prescribed motion, the conditions' work is not tracked (Energy("external_work"),
+    ("damage") and ("residual") are refused there).
 
-    anchors: states the forward run keeps (at evenly spaced observations) for the
-        backward pass to restart from: the rebuilt states' rounding drift, which a
-        fracturing float32 run amplifies, then only grows between two anchors (memory:
-        two node fields and the history per anchor).
-    tolerance: the largest drift allowed, measured where the backward pass meets a
-        state it knows (each anchor, and the start state): max |u_rebuilt - u| over the
-        largest |u| of the run. Beyond it the gradient raises (it would be wrong): use
-        float64, more anchors or the checkpointed adjoint. None: not checked.
+    tolerance: the largest difference allowed between the start state and the one the
+        backward pass rebuilds (max |u_rebuilt - u| over the largest |u| of the run): 0
+        unless the fixed-point range (2^8 grid spacings in float32, 2^11 in float64) was
+        exceeded; beyond it the gradient raises. None: not checked.
     """
 
-    anchors: int = eqx.field(static=True, default=0)
-    tolerance: float | None = eqx.field(static=True, default=1e-4)
+    tolerance: float | None = eqx.field(static=True, default=1e-6)
 
     def __check_init__(self):
-        if isinstance(self.anchors, bool) or not isinstance(self.anchors, int) or self.anchors < 0:
-            raise ValueError(f"ReversibleAdjoint(anchors={self.anchors!r}): give an integer >= 0.")
         if self.tolerance is not None and not self.tolerance > 0:
             raise ValueError(
                 f"ReversibleAdjoint(tolerance={self.tolerance!r}): give a positive number or None."
             )
-
-    def slots(self, n_obs: int) -> np.ndarray:
-        """Per observation 0..n_obs, the anchor slot that keeps its state (-1: none)."""
-        table = np.full(n_obs + 1, -1, np.int32)
-        chosen = sorted({round(i * n_obs / (self.anchors + 1)) for i in range(1, self.anchors + 1)})
-        chosen = [j for j in chosen if 0 < j < n_obs]
-        table[chosen] = np.arange(len(chosen), dtype=np.int32)
-        return table
 
 
 def check_reversible(sim: Simulation, observables) -> Simulation:
@@ -100,48 +87,37 @@ def _scalars(state: State):
     return (state.time, state.step, state.external_work, state.damage_energy, state.nonfinite_step)
 
 
-def _anchor_fields(sim, s: State):
-    """What an anchor keeps of a state: u, the next step's v_half and the history."""
-    return (s.u, s.v + 0.5 * sim.dt * s.a) + (() if s.history is None else (s.history,))
-
-
-def _forward(adjoint, sim, state, observables, every, n_obs):
-    """The run as the checkpointed adjoint's forward, with the step each bond broke at
-    and the anchors' states."""
+def _forward(sim, grid, state, observables, every, n_obs):
+    """The run in fixed point, with the step each bond broke at."""
     dtype = jnp.int16 if every * n_obs < 2**15 else jnp.int32
-    slots = adjoint.slots(n_obs)
-    n_anchors = int(slots.max()) + 1
 
     def one(carry, _):
-        s, broke_at = carry
-        new = step(sim, s)
+        s, U, V, broke_at = carry
+        new, U, V = fixed_step(sim, grid, s, U, V)
         broke_at = jnp.where(s.intact & ~new.intact, new.step.astype(dtype), broke_at)
-        return (new, broke_at), None
+        return (new, U, V, broke_at), None
 
-    def interval(carry, j):
-        s, broke_at, kept = carry
-        (s, broke_at), _ = lax.scan(one, (s, broke_at), None, length=every)
+    def interval(carry, _):
+        carry, _ = lax.scan(one, carry, None, length=every)
+        s, U, V, broke_at = carry
         s = fold(s)
-        slot = jnp.asarray(slots)[j]
-        at = jnp.maximum(slot, 0)
-        kept = kept and tuple(
-            lax.dynamic_update_index_in_dim(
-                buffer,
-                jnp.where(slot >= 0, field, lax.dynamic_index_in_dim(buffer, at, 0, False)),
-                at,
-                0,
-            )
-            for buffer, field in zip(kept, _anchor_fields(sim, s), strict=True)
-        )
-        return (s, broke_at, kept), (_measure(sim, observables, s), _scalars(s))
+        return (s, U, V, broke_at), (_measure(sim, observables, s), _scalars(s), _largest(U))
 
-    kept = tuple(jnp.zeros((n_anchors,) + f.shape, f.dtype) for f in _anchor_fields(sim, state))
-    start = (state, jnp.zeros(state.intact.shape, dtype), kept if n_anchors else ())
-    js = jnp.arange(1, n_obs + 1, dtype=jnp.int32)
-    (final, broke_at, kept), (ys, scalars) = lax.scan(interval, start, js)
+    U, V = to_fixed(sim, grid, state)
+    # The start state on the grid (what the run starts from, and the backward pass ends at).
+    state = eqx.tree_at(lambda s: (s.u, s.v), state, (grid.real(U), grid.real(V) / sim.dt))
+    start = (state, U, V, jnp.zeros(state.intact.shape, dtype))
+    (final, U, V, broke_at), (ys, scalars, extent) = lax.scan(interval, start, None, length=n_obs)
     first = jax.tree.map(lambda x: x[None], _measure(sim, observables, state))
     out = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), first, ys)
-    return out, (final, broke_at, scalars, kept)
+    out = eqx.error_if(out, jnp.max(extent) > grid.limit(), _RANGE_MESSAGE)
+    return out, (final, U, V, broke_at, scalars)
+
+
+_RANGE_MESSAGE = (
+    "pdfrac_jax: a displacement left the reversible adjoint's fixed-point range (2^8 grid "
+    "spacings in float32, 2^11 in float64); run in float64 or use observe's default adjoint."
+)
 
 
 def _largest(x):
@@ -171,16 +147,17 @@ def _or_zeros(x, like):
     return jnp.zeros_like(like) if x is None else x
 
 
-def _backward(adjoint, sim, state0, observables, every, n_obs, residuals, cot_out):
-    final, broke_at, scalars, kept = residuals
+def _backward(adjoint, sim, grid, state0, observables, every, n_obs, residuals, cot_out):
+    final, U_final, V_final, broke_at, scalars = residuals
     dt, shape = sim.dt, sim.lattice.shape
-    u_start = state0.u
-    slots = jnp.asarray(adjoint.slots(n_obs))
+    U_start, V_start = to_fixed(sim, grid, state0)
+    state0 = eqx.tree_at(
+        lambda s: (s.u, s.v), state0, (grid.real(U_start), grid.real(V_start) / dt)
+    )
     scale = jnp.maximum(_largest(final.u), _largest(state0.u))
     scale = jnp.maximum(scale, jnp.finfo(dt.dtype).tiny)
-    if kept:
-        scale = jnp.maximum(scale, _largest(kept[0]))
     params, params_vjp = eqx.filter_vjp(bond_parameters, sim)
+    broke_ext = sim.lattice.pad(broke_at)  # 0 (never broke) in the halo
     has_history = final.history is not None
 
     def observe_at(carry, state, cot_y):
@@ -202,26 +179,28 @@ def _backward(adjoint, sim, state0, observables, every, n_obs, residuals, cot_ou
         return c
 
     def reverse_step(carry, n):
-        (u, w, intact, history), c = carry
+        (U, W, intact_ext, history), c = carry
+        u = grid.real(U)
         t_prev, t_n = (n - 1).astype(dt.dtype) * dt, n.astype(dt.dtype) * dt
         zero = jnp.zeros_like(u)
         # the second half kick's transpose (affine in v_half and the force: any primal)
         _, kick_vjp = jax.vjp(lambda vh, f: kick(sim, u, vh, f, t_prev, t_n), zero, zero)
         c_half, c_force = kick_vjp((c["a"], c["v"]))
         c_released = jnp.broadcast_to(c["damage"], shape) if sim.track_energy else zero[0]
-        force, intact_prev, history_prev, c_u, c_history, c_params = reverse_bond_pass(
+        force, intact_prev_ext, history_prev, c_u, c_history, c_params = reverse_bond_pass(
             sim,
             params,
             u,
-            intact,
+            intact_ext,
             history,
-            broke_at == n,
+            broke_ext == n,
             c_force,
             c["history"] if has_history else None,
             c_released,
         )
-        a, _ = kick(sim, u, w, force, t_prev, t_n)
-        u_prev, w_prev = step_back(sim, n, u, w, a, u_start)
+        a, _ = kick(sim, u, zero, force, t_prev, t_n)
+        U_prev, W_prev = fixed_step_back(sim, grid, n, U, W, a, U_start)
+        u_prev, w_prev = grid.real(U_prev), grid.real(W_prev) / dt
         _, kick_vjp = eqx.filter_vjp(
             lambda s, uo: kick(s, uo, w_prev, force, t_prev, t_n), sim, u_prev
         )
@@ -248,27 +227,18 @@ def _backward(adjoint, sim, state0, observables, every, n_obs, residuals, cot_ou
         for part in (c_sim_kick, c_sim_work, c_sim_drift):
             if part is not None:
                 c["sim"] = _accumulate(c["sim"], part)
-        return ((u_prev, w_prev, intact_prev, history_prev), c), None
+        return ((U_prev, W_prev, intact_prev_ext, history_prev), c), None
 
     def reverse_interval(carry, xs):
         j, cot_y, scal = xs
-        (u, w, _, history), c = carry
+        (U, W, _, history), c = carry
         n = j * every
         intact = final.intact | (broke_at > n)  # exact: breaking is monotone
-        if kept:  # restart from the anchor's state, and measure the drift up to it
-            slot = slots[j]
-            at = jnp.maximum(slot, 0)
-            exact = [lax.dynamic_index_in_dim(b, at, 0, False) for b in kept]
-            seen = jnp.where(slot >= 0, _largest(u - exact[0]) / scale, 0.0)
-            c = dict(c, drift=jnp.maximum(c["drift"], seen))
-            u, w = (jnp.where(slot >= 0, e, x) for e, x in zip(exact[:2], (u, w), strict=True))
-            if history is not None:
-                history = jnp.where(slot >= 0, exact[2], history)
-        u_prev = previous_u(sim, n, u, u, u_start) if sim.motions else u
-        state = rebuilt_state(sim, final, n, u, w, intact, history, scal, u_prev)
+        state = rebuilt_state(sim, grid, final, n, U, W, intact, history, scal, U_start)
         c = observe_at(c, state, cot_y)
         steps = n - jnp.arange(every, dtype=n.dtype)
-        return lax.scan(reverse_step, ((u, w, intact, history), c), steps)[0], None
+        bonds = (U, W, sim.lattice.pad(intact, fill=False), history)
+        return lax.scan(reverse_step, (bonds, c), steps)[0], None
 
     scalar = jnp.zeros((), dt.dtype)
     c0 = dict(
@@ -279,7 +249,6 @@ def _backward(adjoint, sim, state0, observables, every, n_obs, residuals, cot_ou
         work=scalar,
         damage=scalar,
         reference=scalar,
-        drift=scalar,
         params=_zeros(params),
         sim=_zeros(sim),
         obs=_zeros(observables),
@@ -293,10 +262,10 @@ def _backward(adjoint, sim, state0, observables, every, n_obs, residuals, cot_ou
     later = jax.tree.map(lambda x: x[1:][::-1], cot_out)
     scal = jax.tree.map(lambda x: x[::-1], scalars)
     js = jnp.arange(n_obs, 0, -1, dtype=jnp.int32)
-    w_final = final.v + 0.5 * dt * final.a
-    carry = ((final.u, w_final, final.intact, final.history), c0)
-    ((u_first, _, _, _), c), _ = lax.scan(reverse_interval, carry, (js, later, scal))
-    drift_seen = jnp.maximum(c["drift"], _largest(u_first - state0.u) / scale)
+    W_final = V_final + grid.count(final.a * (dt * dt / (2.0 * grid.q)))
+    carry = ((U_final, W_final, sim.lattice.pad(final.intact, fill=False), final.history), c0)
+    ((U_first, _, _, _), c), _ = lax.scan(reverse_interval, carry, (js, later, scal))
+    drift_seen = _largest(grid.real(U_first - U_start)) / scale
     c = observe_at(c, state0, jax.tree.map(lambda x: x[0], cot_out))
     c_sim = _accumulate(c["sim"], params_vjp(c["params"])[0])
     c_sim = eqx.tree_at(lambda s: s.dt, c_sim, jnp.zeros_like(dt))  # dt: not differentiated
@@ -334,11 +303,10 @@ def _backward(adjoint, sim, state0, observables, every, n_obs, residuals, cot_ou
 
 
 _DRIFT_MESSAGE = (
-    "pdfrac_jax: the states that the reversible adjoint rebuilt backwards drifted from the "
-    "forward run's by more than tolerance = {:g} (of the largest |u|): the dynamics amplify "
-    "rounding too much for this precision, and the gradient would be wrong. Run in float64, "
-    "give ReversibleAdjoint(anchors=...) more anchors, or use observe's default adjoint; "
-    "pdfrac_jax.analysis.reversal_error measures the drift."
+    "pdfrac_jax: the start state that the reversible adjoint rebuilt backwards differs from "
+    "the forward run's by more than tolerance = {:g} (of the largest |u|), and the gradient "
+    "would be wrong; use observe's default adjoint (pdfrac_jax.analysis.reversal_error "
+    "measures the difference)."
 )
 
 
@@ -348,18 +316,25 @@ def _forward_shapes(cot_out, final, sim, observables, n_obs):
     return jax.tree.map(lambda s: jnp.zeros((n_obs + 1,) + s.shape, s.dtype), one)
 
 
-@eqx.filter_custom_vjp
 def reversible_observe(vjp_arg, adjoint, every, n_obs):
-    """observe's run (sim, state, observables) -> {name: [n_obs + 1, ...]} whose reverse
-    mode runs the steps backwards."""
-    return _forward(adjoint, *vjp_arg, every, n_obs)[0]
+    """observe's run (sim, state, observables) -> {name: [n_obs + 1, ...]} in fixed
+    point, whose reverse mode runs the steps backwards."""
+    sim, state, observables = vjp_arg
+    sim, grid = fixed_point_simulation(sim)
+    return _reversible((sim, state, observables), grid, adjoint, every, n_obs)
 
 
-@reversible_observe.def_fwd
-def _reversible_fwd(perturbed, vjp_arg, adjoint, every, n_obs):
-    return _forward(adjoint, *vjp_arg, every, n_obs)
+@eqx.filter_custom_vjp
+def _reversible(vjp_arg, grid, adjoint, every, n_obs):
+    return _forward(vjp_arg[0], grid, *vjp_arg[1:], every, n_obs)[0]
 
 
-@reversible_observe.def_bwd
-def _reversible_bwd(residuals, cot_out, perturbed, vjp_arg, adjoint, every, n_obs):
-    return _backward(adjoint, *vjp_arg, every, n_obs, residuals, cot_out)
+@_reversible.def_fwd
+def _reversible_fwd(perturbed, vjp_arg, grid, adjoint, every, n_obs):
+    return _forward(vjp_arg[0], grid, *vjp_arg[1:], every, n_obs)
+
+
+@_reversible.def_bwd
+def _reversible_bwd(residuals, cot_out, perturbed, vjp_arg, grid, adjoint, every, n_obs):
+    sim, state, observables = vjp_arg
+    return _backward(adjoint, sim, grid, state, observables, every, n_obs, residuals, cot_out)

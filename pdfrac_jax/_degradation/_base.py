@@ -45,11 +45,17 @@ class AbstractDegradation(eqx.Module):
     ) -> tuple[Bool[Array, "..."], Float[Array, "..."] | None]:
         """New (intact, history) after the bonds reached r over a step dt."""
 
-    def previous_history(self, history, r: Float[Array, "..."], r_c, dt):
-        """The history before `update` made `history` from bond values r over dt: the
-        reversible adjoint runs the steps backwards with it. Laws whose update forgets
+    def previous_history(self, intact, history, r: Float[Array, "..."], r_c, dt):
+        """The history before `update` made (intact, history) from bond values r over dt:
+        the reversible adjoint runs the steps backwards with it. Laws whose update forgets
         its input say why in `irreversible` instead (the default keeps no history)."""
         return history
+
+    def quantized(self, quantum) -> "AbstractDegradation":
+        """The law with its history kept on a grid of `quantum` (history units), so that
+        `previous_history` undoes `update` exactly (the reversible adjoint's forward run);
+        laws without a history are their own."""
+        return self
 
     #: Why the law's update cannot be undone (None: it can; `previous_history`).
     irreversible: ClassVar[str | None] = None

@@ -1,6 +1,7 @@
 """The seed's time-integrated law (eq. dfs): gamma = h(time integral of the overstretch)."""
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
@@ -17,8 +18,11 @@ class TimeIntegratedDegradation(AbstractDegradation):
 
     failure_integral: Float[Array, ""]
     onset_ratio: float = eqx.field(static=True, default=1.0)
+    # The reversible adjoint's forward run: increments rounded to multiples of it (exact
+    # sums, undone exactly), and a failed bond's history frozen (its gamma is 0 anyway).
+    history_quantum: Float[Array, ""] | None = None
 
-    def __init__(self, failure_integral, onset_ratio=1.0):
+    def __init__(self, failure_integral, onset_ratio=1.0, history_quantum=None):
         if not float(failure_integral) > 0.0:
             raise SceneError(
                 f"degradation.failure_integral = {failure_integral!r} must be positive; it is x^D "
@@ -27,24 +31,43 @@ class TimeIntegratedDegradation(AbstractDegradation):
         check_ratio("onset_ratio", onset_ratio, 0.0, "degradation starts at onset_ratio*r_c.")
         self.failure_integral = jnp.asarray(failure_integral)
         self.onset_ratio = onset_ratio
+        self.history_quantum = history_quantum
 
     def init_history(self, r):
         return jnp.zeros_like(r)
 
     def scaled(self, length, time):
         return TimeIntegratedDegradation(
-            self.failure_integral / (length**0.5 * time), self.onset_ratio
+            self.failure_integral / (length**0.5 * time), self.onset_ratio, None
         )
 
     def history_unit(self, length, time):
         return length**0.5 * time  # the time integral of r: m^(1/2) s
 
-    def update(self, intact, history, r, r_c, dt):
-        history = history + dt * jnp.maximum(r - self.onset_ratio * r_c, 0.0)
-        return intact & (history < self.failure_integral), history
+    def _increment(self, r, r_c, dt):
+        step = dt * jnp.maximum(r - self.onset_ratio * r_c, 0.0)
+        if self.history_quantum is None:
+            return step
+        q = self.history_quantum
+        # Rounded in value, the identity in its derivative (the adjoint differentiates
+        # the unrounded law).
+        return step + jax.lax.stop_gradient(jnp.round(step / q) * q - step)
 
-    def previous_history(self, history, r, r_c, dt):
-        return history - dt * jnp.maximum(r - self.onset_ratio * r_c, 0.0)
+    def update(self, intact, history, r, r_c, dt):
+        if self.history_quantum is None:
+            history = history + dt * jnp.maximum(r - self.onset_ratio * r_c, 0.0)
+            return intact & (history < self.failure_integral), history
+        grown = history + self._increment(r, r_c, dt)
+        ok = intact & (grown < self.failure_integral)
+        return ok, jnp.where(ok, grown, history)
+
+    def previous_history(self, intact, history, r, r_c, dt):
+        if self.history_quantum is None:
+            return history - dt * jnp.maximum(r - self.onset_ratio * r_c, 0.0)
+        return jnp.where(intact, history - self._increment(r, r_c, dt), history)
+
+    def quantized(self, quantum):
+        return TimeIntegratedDegradation(self.failure_integral, self.onset_ratio, quantum)
 
     def gamma(self, intact, history, r_c):
         return jnp.where(intact, smooth_cutoff(history / self.failure_integral), 0.0)
