@@ -160,7 +160,7 @@ def _cmd_bench(args) -> int:
         bench_sweep(repeats=args.repeats)
         return 0
     if args.gradient:
-        bench_gradient(repeats=args.repeats)
+        bench_gradient(precisions=tuple(args.precisions.split(",")), repeats=args.repeats)
         return 0
     if args.memory:
         bench_memory()

@@ -6,7 +6,7 @@ from jax import lax
 
 from .._stepper import kick
 from ._bonds import bond_parameters, reverse_bond_pass
-from ._fixed import fixed_point_simulation, fixed_step_back
+from ._fixed import add, fixed_point_simulation, fixed_step_back
 from ._reversible import _forward, check_reversible
 
 
@@ -50,12 +50,19 @@ def _reversal_error(sim, state0, n_obs, every):
             grid.real(U),
             intact_ext,
             history,
-            broke_ext == n,
+            broke_ext == n.astype(broke_ext.dtype),
             zero,
             cot_history,
             zero[0],
         )
-        a, _ = kick(sim, zero, zero, force, (n - 1).astype(sim.dt.dtype) * sim.dt, n * sim.dt)
+        a, _ = kick(
+            sim,
+            zero,
+            zero,
+            force,
+            (n - 1).astype(sim.dt.dtype) * sim.dt,
+            n.astype(sim.dt.dtype) * sim.dt,
+        )
         U, W = fixed_step_back(sim, grid, n, U, W, a, U_start)
         return (U, W, intact_ext, history), None
 
@@ -63,7 +70,7 @@ def _reversal_error(sim, state0, n_obs, every):
         carry, _ = lax.scan(back, carry, j * every - jnp.arange(every, dtype=j.dtype))
         return carry, grid.real(carry[0])
 
-    W = V + grid.count(final.a * (sim.dt * sim.dt / (2.0 * grid.q)))
+    W = add(V, grid.count(final.a * (sim.dt * sim.dt / (2.0 * grid.q))))
     start = (U, W, sim.lattice.pad(final.intact, fill=False), final.history)
     _, rebuilt = lax.scan(interval, start, jnp.arange(n_obs, 0, -1, dtype=jnp.int32))
     forward = out["u"][:-1][::-1]

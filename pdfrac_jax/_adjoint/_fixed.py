@@ -1,15 +1,15 @@
 """Velocity Verlet in fixed point: the reversible adjoint's forward run, undone bit for bit.
 
-u = U q and v = V q / dt with integer U and V (int32 in a float32 run, int64 in float64;
-q a power of two, 2^-23 resp. 2^-52 of the largest power of two <= h, so U holds
-displacements up to 2^8 resp. 2^11 of them). A step adds to each integer a rounded
-function of the other variable only (Levesque & Verlet 1993):
+u = U q and v = V q / dt with 61-bit integers U and V (pairs of int32: float32 runs have
+no int64; q = 2^-50 of the largest power of two <= h, so U holds displacements up to 2^11
+of them). A step adds to each integer a rounded function of the other variable only
+(Levesque & Verlet 1993):
   V_half = V + R(a dt^2 / 2q),  U' = U + V_half,  V' = V_half + R(a' dt^2 / 2q),
 with a = (f(u) + b) / rho from the float force at u = U q; the backward pass subtracts the
 same integers, so it meets every forward state exactly. The time-integrated law keeps
 its history on a grid as well (`quantized`). Held dofs take their conditions' values
-rounded to the grid. The forward values differ from a float run by the rounding to q
-(1.5e-11 m on the paper grid in float32, against float32's 7e-12 m at u = 1e-4 m).
+rounded to the grid. The forward values differ from a float run by the rounding of the
+kicks to q (1.1e-19 m on the paper grid: below float32's and float64's rounding of u).
 """
 
 import equinox as eqx
@@ -20,29 +20,64 @@ from .._conditions._motion import _hold_each
 from .._state import State
 from .._stepper import bond_update, kick, step_work
 
-_FRACTION_BITS = {jnp.dtype(jnp.float32): 23, jnp.dtype(jnp.float64): 52}
+# u's grid: q = 2^-50 of the largest power of two <= h; U holds 2^61 q (2^11 spacings).
+_FRACTION_BITS = 50
 _HISTORY_BITS = {jnp.dtype(jnp.float32): 21, jnp.dtype(jnp.float64): 50}
+_LOW_BITS = 30
+_LOW = 2**_LOW_BITS
 
 
 class Grid(eqx.Module):
-    """The fixed-point grid of a run: q (m) and the integer dtype of U and V."""
+    """The fixed-point grid of a run, q (m): a fixed-point number is a pair of int32
+    arrays (high, low), value (high 2^30 + low) q with 0 <= low < 2^30, so float32 runs
+    (no int64 without x64) hold 61 bits too. Sums of pairs are exact."""
 
     q: jnp.ndarray
-    dtype: object = eqx.field(static=True)
 
     def count(self, x):
-        """x (in units of q already) rounded to an integer."""
-        return jnp.round(x).astype(self.dtype)
+        """x (in units of q already) rounded to a fixed-point number."""
+        high = jnp.floor(x * (1.0 / _LOW))
+        low = jnp.round(x - high * _LOW)
+        return _normal(high.astype(jnp.int32), low.astype(jnp.int32))
 
     def fixed(self, x):
         return self.count(x / self.q)
 
     def real(self, X):
-        return X.astype(self.q.dtype) * self.q
+        high, low = X
+        dtype = self.q.dtype
+        return high.astype(dtype) * (self.q * _LOW) + low.astype(dtype) * self.q
 
     def limit(self) -> int:
-        """|U| beyond which a step may overflow (a quarter of the integer range)."""
-        return 2 ** (jnp.iinfo(self.dtype).bits - 3)
+        """|high| beyond which a step may overflow."""
+        return 2**29
+
+
+def _normal(high, low):
+    return high + (low >> _LOW_BITS), low & (_LOW - 1)
+
+
+def add(X, Y):
+    return _normal(X[0] + Y[0], X[1] + Y[1])
+
+
+def subtract(X, Y):
+    return _normal(X[0] - Y[0], X[1] - Y[1])
+
+
+def select(mask, X, Y):
+    return jnp.where(mask, X[0], Y[0]), jnp.where(mask, X[1], Y[1])
+
+
+def _hold_fixed(motions, X, t, target):
+    """`_hold_each` on both words of a fixed-point field (target: a pair on the box)."""
+    return tuple(
+        _hold_each(motions, X[i], t, lambda m, row, c, i=i: target(m, row, c)[i]) for i in (0, 1)
+    )
+
+
+def _box(X, c, m):
+    return X[0][c][window(m.box)], X[1][c][window(m.box)]
 
 
 def _power_of_two_below(x, bits):
@@ -56,9 +91,8 @@ def fixed_point_simulation(sim):
     if getattr(law, "failure_integral", None) is not None:
         law = law.quantized(_power_of_two_below(law.failure_integral, _HISTORY_BITS[dtype]))
     sim = eqx.tree_at(lambda s: s.model.degradation, sim, law)
-    int_dtype = jnp.int32 if dtype == jnp.float32 else jnp.int64
-    q = _power_of_two_below(sim.lattice.spacing, _FRACTION_BITS[dtype])
-    return sim, Grid(q.astype(dtype), int_dtype)
+    q = _power_of_two_below(sim.lattice.spacing, _FRACTION_BITS)
+    return sim, Grid(q.astype(dtype))
 
 
 def to_fixed(sim, grid: Grid, state: State):
@@ -75,30 +109,30 @@ def fixed_step(sim, grid: Grid, state: State, U, V):
     and v are U q and V q / dt; everything else as `step` computes it)."""
     dt, t = sim.dt, state.time
     half = _kick_size(sim, grid)
-    V_half = V + grid.count(state.a * half)
-    U_new = U + V_half
+    V_half = add(V, grid.count(state.a * half))
+    U_new = add(U, V_half)
     if sim.motions:
 
         def position(m, row, c):
             if m.kind == "velocity":
-                return U[c][window(m.box)] + grid.fixed(m.value(row, t + 0.5 * dt) * dt)
+                return add(_box(U, c, m), grid.fixed(m.value(row, t + 0.5 * dt) * dt))
             return grid.fixed(m.value(row, t + dt))
 
-        U_new = _hold_each(sim.motions, U_new, t, position)
+        U_new = _hold_fixed(sim.motions, U_new, t, position)
     u = grid.real(U_new)
     du = u - state.u
     intact, history, force, released = bond_update(sim, u, state.intact, state.history)
     t_new = (state.step + 1).astype(dt.dtype) * dt
     a, _ = kick(sim, state.u, state.v, force, t, t_new)
-    V_new = V_half + grid.count(a * half)
+    V_new = add(V_half, grid.count(a * half))
     if sim.motions:
 
         def velocity(m, row, c):
             if m.kind == "velocity":
                 return grid.fixed(m.value(row, t + dt) * dt)
-            return U_new[c][window(m.box)] - U[c][window(m.box)]
+            return subtract(_box(U_new, c, m), _box(U, c, m))
 
-        V_new = _hold_each(sim.motions, V_new, t, velocity)
+        V_new = _hold_fixed(sim.motions, V_new, t, velocity)
     v = grid.real(V_new) / dt
     pending_work = state.pending_external_work
     pending_damage = state.pending_damage_energy
@@ -129,19 +163,20 @@ def fixed_step_back(sim, grid: Grid, n, U, W, a, U_start):
     step n) and a the acceleration at step n; U_start the first state's U."""
     dt = sim.dt
     t = (n - 1).astype(dt.dtype) * dt
-    V_half = W - 2 * grid.count(a * _kick_size(sim, grid))
-    U_prev = U - V_half
+    kick_count = grid.count(a * _kick_size(sim, grid))
+    V_half = subtract(W, add(kick_count, kick_count))
+    U_prev = subtract(U, V_half)
     if sim.motions:
 
         def position(m, row, c):
             if m.kind == "velocity":
-                return U[c][window(m.box)] - grid.fixed(m.value(row, t + 0.5 * dt) * dt)
-            return jnp.where(n > 1, grid.fixed(m.value(row, t)), U_start[c][window(m.box)])
+                return subtract(_box(U, c, m), grid.fixed(m.value(row, t + 0.5 * dt) * dt))
+            return select(n > 1, grid.fixed(m.value(row, t)), _box(U_start, c, m))
 
-        U_prev = _hold_each(sim.motions, U_prev, t, position)
+        U_prev = _hold_fixed(sim.motions, U_prev, t, position)
     return U_prev, V_half
 
 
 def velocity_at(sim, grid: Grid, W, a):
     """v at a step from the next step's V_half W and its acceleration a (free dofs)."""
-    return grid.real(W - grid.count(a * _kick_size(sim, grid))) / sim.dt
+    return grid.real(subtract(W, grid.count(a * _kick_size(sim, grid)))) / sim.dt

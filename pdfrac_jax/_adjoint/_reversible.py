@@ -13,6 +13,8 @@ rounding to the grid taken as the identity. Memory: the first and last states, t
 steps and the cotangents, whatever the number of steps.
 """
 
+import dataclasses
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -22,7 +24,7 @@ from .._errors import SceneError
 from .._state import State
 from .._stepper import Simulation, drift, fold, kick, step_work
 from ._bonds import bond_parameters, reverse_bond_pass
-from ._fixed import fixed_point_simulation, fixed_step, fixed_step_back, to_fixed
+from ._fixed import add, fixed_point_simulation, fixed_step, fixed_step_back, subtract, to_fixed
 from ._rebuild import rebuilt_state
 
 
@@ -41,8 +43,9 @@ class ReversibleAdjoint(eqx.Module):
 
     tolerance: the largest difference allowed between the start state and the one the
         backward pass rebuilds (max |u_rebuilt - u| over the largest |u| of the run): 0
-        unless the fixed-point range (2^8 grid spacings in float32, 2^11 in float64) was
-        exceeded; beyond it the gradient raises. None: not checked.
+        unless the forward run was not reproduced (a displacement past the fixed-point
+        range, 2^11 grid spacings, already raises); beyond it the gradient raises. None:
+        not checked.
     """
 
     tolerance: float | None = eqx.field(static=True, default=1e-6)
@@ -75,7 +78,7 @@ def check_reversible(sim: Simulation, observables) -> Simulation:
                 "scene with prescribed motion does not track under this adjoint; observe "
                 "them with the default (checkpointed) adjoint."
             )
-        sim = eqx.tree_at(lambda s: s.track_energy, sim, False)
+        sim = dataclasses.replace(sim, track_energy=False)
     return sim
 
 
@@ -101,7 +104,7 @@ def _forward(sim, grid, state, observables, every, n_obs):
         carry, _ = lax.scan(one, carry, None, length=every)
         s, U, V, broke_at = carry
         s = fold(s)
-        return (s, U, V, broke_at), (_measure(sim, observables, s), _scalars(s), _largest(U))
+        return (s, U, V, broke_at), (_measure(sim, observables, s), _scalars(s), _largest(U[0]))
 
     U, V = to_fixed(sim, grid, state)
     # The start state on the grid (what the run starts from, and the backward pass ends at).
@@ -115,8 +118,8 @@ def _forward(sim, grid, state, observables, every, n_obs):
 
 
 _RANGE_MESSAGE = (
-    "pdfrac_jax: a displacement left the reversible adjoint's fixed-point range (2^8 grid "
-    "spacings in float32, 2^11 in float64); run in float64 or use observe's default adjoint."
+    "pdfrac_jax: a displacement left the reversible adjoint's fixed-point range (2^11 grid "
+    "spacings); use observe's default adjoint."
 )
 
 
@@ -193,7 +196,7 @@ def _backward(adjoint, sim, grid, state0, observables, every, n_obs, residuals, 
             u,
             intact_ext,
             history,
-            broke_ext == n,
+            broke_ext == n.astype(broke_ext.dtype),
             c_force,
             c["history"] if has_history else None,
             c_released,
@@ -233,7 +236,7 @@ def _backward(adjoint, sim, grid, state0, observables, every, n_obs, residuals, 
         j, cot_y, scal = xs
         (U, W, _, history), c = carry
         n = j * every
-        intact = final.intact | (broke_at > n)  # exact: breaking is monotone
+        intact = final.intact | (broke_at > n.astype(broke_at.dtype))  # exact: breaking is monotone
         state = rebuilt_state(sim, grid, final, n, U, W, intact, history, scal, U_start)
         c = observe_at(c, state, cot_y)
         steps = n - jnp.arange(every, dtype=n.dtype)
@@ -262,10 +265,10 @@ def _backward(adjoint, sim, grid, state0, observables, every, n_obs, residuals, 
     later = jax.tree.map(lambda x: x[1:][::-1], cot_out)
     scal = jax.tree.map(lambda x: x[::-1], scalars)
     js = jnp.arange(n_obs, 0, -1, dtype=jnp.int32)
-    W_final = V_final + grid.count(final.a * (dt * dt / (2.0 * grid.q)))
+    W_final = add(V_final, grid.count(final.a * (dt * dt / (2.0 * grid.q))))
     carry = ((U_final, W_final, sim.lattice.pad(final.intact, fill=False), final.history), c0)
     ((U_first, _, _, _), c), _ = lax.scan(reverse_interval, carry, (js, later, scal))
-    drift_seen = _largest(grid.real(U_first - U_start)) / scale
+    drift_seen = _largest(grid.real(subtract(U_first, U_start))) / scale
     c = observe_at(c, state0, jax.tree.map(lambda x: x[0], cot_out))
     c_sim = _accumulate(c["sim"], params_vjp(c["params"])[0])
     c_sim = eqx.tree_at(lambda s: s.dt, c_sim, jnp.zeros_like(dt))  # dt: not differentiated

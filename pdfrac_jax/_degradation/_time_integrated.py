@@ -67,7 +67,9 @@ class TimeIntegratedDegradation(AbstractDegradation):
         return jnp.where(intact, history - self._increment(r, r_c, dt), history)
 
     def quantized(self, quantum):
-        return TimeIntegratedDegradation(self.failure_integral, self.onset_ratio, quantum)
+        return eqx.tree_at(
+            lambda law: law.history_quantum, self, quantum, is_leaf=lambda x: x is None
+        )
 
     def gamma(self, intact, history, r_c):
         return jnp.where(intact, smooth_cutoff(history / self.failure_integral), 0.0)

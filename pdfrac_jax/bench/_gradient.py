@@ -1,5 +1,5 @@
 """`pdfrac bench --gradient`: time and memory of reverse mode through `observe` against
-the forward run, for several run lengths and checkpointing choices."""
+the forward run, for several run lengths, precisions and adjoints."""
 
 import time
 
@@ -8,14 +8,28 @@ import jax.numpy as jnp
 import numpy as np
 
 # (built-in scene, steps): the small plate at three lengths and the paper's run.
-CASES = (("small", 100), ("small", 1000), ("small", 5000), ("paper_branching", 1800))
-# name -> observe keywords
-VARIANTS = {
-    "two levels + steps": dict(block=None, checkpoint_steps=True),
-    "intervals + steps": dict(block=10**9, checkpoint_steps=True),
-    "two levels": dict(block=None, checkpoint_steps=False),
-    "binomial 8 + steps": dict(checkpoints=8, checkpoint_steps=True),
-}
+CASES = (("small", 1000), ("small", 5000), ("small", 10000), ("paper_branching", 1800))
+
+
+def _variants():
+    from .._adjoint import ReversibleAdjoint
+
+    # name -> observe keywords
+    return {
+        "checkpointed (default)": dict(block=None, checkpoint_steps=True),
+        "binomial 8 + steps": dict(checkpoints=8, checkpoint_steps=True),
+        "reversible": dict(adjoint=ReversibleAdjoint()),
+    }
+
+
+def _setup(name, precision):
+    import pdfrac_jax as pf
+
+    data = pf.load_scene(name).to_dict()
+    data["precision"] = precision
+    if precision == "float64":
+        jax.config.update("jax_enable_x64", True)
+    return pf.Scene.from_dict(data).build()
 
 
 def _loss_of_scale(setup, n_steps, every, options):
@@ -42,32 +56,42 @@ def _timed(fn, x, repeats):
     return float(np.median(times))
 
 
-def bench_gradient(cases=CASES, variants=VARIANTS, repeats: int = 2, out=print) -> list[dict]:
-    """Forward and value-and-gradient (d loss / d load scale) of each case, float32."""
-    import pdfrac_jax as pf
+def bench_gradient(
+    cases=CASES, variants=None, precisions=("float32", "float64"), repeats: int = 2, out=print
+) -> list[dict]:
+    """Forward and value-and-gradient (d loss / d load scale) of each case and adjoint.
 
+    The working memory is XLA's temporary allocation of the compiled program (what the
+    gradient needs beyond its inputs and outputs), against the bytes of one state.
+    """
+    variants = _variants() if variants is None else variants
     rows = []
     out("reverse mode through observe (loss: sum of K and the damage integral at every")
-    out("10th step; gradient with respect to the load amplitude), float32, medians:")
-    for name, n_steps in cases:
-        setup = pf.load_scene(name).build()  # observe runs n_steps, whatever the scene's end
-        state_bytes = sum(x.nbytes for x in jax.tree_util.tree_leaves(setup.state))
-        scale = jnp.asarray(1.0, setup.state.u.dtype)
-        forward = jax.jit(_loss_of_scale(setup, n_steps, 10, {}))
-        t_forward = _timed(forward, scale, repeats)
-        mib = state_bytes / 2**20
-        out(f"  {name} {n_steps} steps: forward {t_forward:.2f} s (state {mib:.1f} MiB)")
-        for variant, options in variants.items():
-            grad = jax.jit(jax.value_and_grad(_loss_of_scale(setup, n_steps, 10, options)))
-            memory = grad.lower(scale).compile().memory_analysis()
-            temp = getattr(memory, "temp_size_in_bytes", float("nan"))
-            t_grad = _timed(grad, scale, repeats)
-            row = dict(case=name, steps=n_steps, variant=variant, forward_s=t_forward)
-            row.update(grad_s=t_grad, temp_bytes=temp, state_bytes=state_bytes)
-            rows.append(row)
+    out("10th step; gradient with respect to the load amplitude), medians:")
+    for precision in precisions:
+        for name, n_steps in cases:
+            setup = _setup(name, precision)  # observe runs n_steps, whatever the scene's end
+            state_bytes = sum(x.nbytes for x in jax.tree_util.tree_leaves(setup.state))
+            scale = jnp.asarray(1.0, setup.state.u.dtype)
+            forward = jax.jit(_loss_of_scale(setup, n_steps, 10, {}))
+            t_forward = _timed(forward, scale, repeats)
+            mib = state_bytes / 2**20
             out(
-                f"    {variant:20s} value+grad {t_grad:6.2f} s ({t_grad / t_forward:4.1f}x the "
-                f"forward), working memory {temp / 2**20:7.1f} MiB ({temp / state_bytes:5.1f}x "
-                "the state)"
+                f"  {name} {n_steps} steps {precision}: forward {t_forward:.2f} s "
+                f"(state {mib:.1f} MiB)"
             )
+            for variant, options in variants.items():
+                grad = jax.jit(jax.value_and_grad(_loss_of_scale(setup, n_steps, 10, options)))
+                memory = grad.lower(scale).compile().memory_analysis()
+                temp = getattr(memory, "temp_size_in_bytes", float("nan"))
+                t_grad = _timed(grad, scale, repeats)
+                row = dict(case=name, steps=n_steps, precision=precision, variant=variant)
+                row.update(forward_s=t_forward, grad_s=t_grad, temp_bytes=temp)
+                row.update(state_bytes=state_bytes)
+                rows.append(row)
+                out(
+                    f"    {variant:22s} value+grad {t_grad:6.2f} s ({t_grad / t_forward:4.1f}x "
+                    f"the forward), working memory {temp / 2**20:7.1f} MiB "
+                    f"({temp / state_bytes:5.1f}x the state)"
+                )
     return rows

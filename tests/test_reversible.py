@@ -1,0 +1,186 @@
+"""The reversible adjoint: its backward pass meets the forward states exactly, its
+gradients agree with the checkpointed autodiff path and with central differences, for
+loads, potential parameters, grips and initial velocities, in memory that does not grow
+with the number of steps."""
+
+import pathlib
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import pdfrac_jax as pf
+from pdfrac_jax.analysis import reversal_error
+from pdfrac_jax.calibrate import with_factors
+
+HELD = pathlib.Path(__file__).with_name("held_plate.toml")
+TIME_INTEGRATED = {"degradation": "time_integrated", "failure_integral": 2e-9}
+
+
+def _setup(model=None, precision="float64", scene="small"):
+    data = pf.load_scene(scene).to_dict()
+    data["precision"] = precision
+    if model is not None:
+        data["model"] = model
+    return pf.Scene.from_dict(data).build()
+
+
+def _energies_and_damage(setup, n_steps, adjoint, every=10):
+    observables = {name: pf.Energy(name) for name in ("kinetic", "elastic", "external_work")}
+    observables["damage_energy"] = pf.Energy("damage")
+    observables["D"] = pf.DamageIntegral()
+    observables["probe"] = pf.Probe.at(setup.simulation.lattice, [[0.1, 0.06]], "v")
+
+    def loss(theta):
+        run = with_factors(setup, {"load": theta[0], "bond_energy": theta[1], "beta": theta[2]})
+        out = pf.observe(run, observables, every=every, n_steps=n_steps, adjoint=adjoint)
+        return (
+            sum(jnp.sum(out[k]) for k in ("kinetic", "elastic", "external_work"))
+            + 2.0 * jnp.sum(out["damage_energy"])
+            + 1e3 * jnp.sum(out["D"])
+            + jnp.sum(out["probe"] ** 2)
+        )
+
+    return loss
+
+
+@pytest.mark.parametrize("model", [None, TIME_INTEGRATED], ids=["instant", "time_integrated"])
+def test_reversible_gradient_agrees_with_autodiff(model):
+    setup = _setup(model)
+    theta = jnp.ones(3, jnp.float64)
+    grads = {}
+    for name, adjoint in (("autodiff", None), ("reversible", pf.ReversibleAdjoint())):
+        value, grads[name] = jax.jit(jax.value_and_grad(_energies_and_damage(setup, 200, adjoint)))(
+            theta
+        )
+        assert np.isfinite(float(value))
+    # The reversible forward runs on a fixed-point grid (2^-52 of the spacing): the two
+    # gradients differ by that rounding, not by a missing term.
+    np.testing.assert_allclose(grads["reversible"], grads["autodiff"], rtol=1e-8)
+
+
+def test_reversible_gradient_matches_central_differences():
+    setup = _setup(TIME_INTEGRATED)
+    observables = {"D": pf.DamageIntegral()}
+    adjoint = pf.ReversibleAdjoint()
+
+    def damage(scale):
+        run = with_factors(setup, {"load": scale})
+        return pf.observe(run, observables, every=20, n_steps=200, adjoint=adjoint)["D"][-1]
+
+    step = 1e-4
+    central = (damage(1.0 + step) - damage(1.0 - step)) / (2 * step)
+    slope = jax.grad(damage)(jnp.asarray(1.0, jnp.float64))
+    assert float(central) > 0
+    np.testing.assert_allclose(float(slope), float(central), rtol=1e-5)
+
+
+@pytest.mark.parametrize(
+    "model, n_steps", [(None, 1000), (TIME_INTEGRATED, 600)], ids=["instant", "time_integrated"]
+)
+def test_reversal_is_exact_through_fracture_in_float32(model, n_steps):
+    # Rebuilt in floating point, these runs drift by 1.7e-2 of the largest |u| (instant
+    # breaking, 1000 steps); the fixed-point forward run is undone bit for bit.
+    setup = _setup(model, precision="float32")
+    steps, difference = reversal_error(setup, n_steps, 100)
+    assert steps.tolist() == list(range(0, n_steps + 1, 100))
+    assert float(jnp.max(difference)) == 0.0
+    assert int(jnp.sum(setup.state.intact)) > 0
+
+
+def test_reversible_forward_is_the_run_to_rounding():
+    setup = _setup(precision="float32")
+    observables = {"K": pf.Energy("kinetic"), "D": pf.DamageIntegral()}
+    plain = pf.observe(setup, observables, every=50, n_steps=1000)
+    fixed = pf.observe(setup, observables, every=50, n_steps=1000, adjoint=pf.ReversibleAdjoint())
+    assert float(plain["D"][-1]) > 0  # bonds have broken
+    # as close as the float32 run is to the float64 one (1.1e-6 and 1.9e-7 here)
+    np.testing.assert_allclose(fixed["K"], plain["K"], rtol=1e-5)
+    np.testing.assert_allclose(fixed["D"], plain["D"], rtol=1e-5)
+
+
+def test_gradient_with_respect_to_grip_velocity_and_initial_velocity():
+    data = pf.load_scene(str(HELD)).to_dict()
+    data["precision"] = "float64"
+    setup = pf.Scene.from_dict(data).build()
+    top = [m.name for m in setup.simulation.motions].index("top")
+    observables = {
+        "R": pf.Reaction("top"),
+        "K": pf.Energy("kinetic"),
+        "u": pf.Probe.at(setup.simulation.lattice, [[0.1, 0.07], [0.04, 0.052]], "u"),
+    }
+
+    def observed(theta, adjoint):
+        sim = eqx.tree_at(
+            lambda s: s.motions[top].values,
+            setup.simulation,
+            setup.simulation.motions[top].values * theta[0],
+        )
+        state = eqx.tree_at(lambda s: s.v, setup.state, setup.state.v + theta[1])
+        run = eqx.tree_at(lambda s: (s.simulation, s.state), setup, (sim, state))
+        out = pf.observe(run, observables, every=25, n_steps=150, adjoint=adjoint)
+        return jnp.sum(out["R"] ** 2) * 1e-12 + jnp.sum(out["K"]) + 1e6 * jnp.sum(out["u"])
+
+    theta = jnp.asarray([1.0, 0.0], jnp.float64)
+    reference = jax.grad(lambda t: observed(t, None))(theta)
+    reversible = jax.grad(lambda t: observed(t, pf.ReversibleAdjoint()))(theta)
+    assert np.all(np.abs(np.asarray(reference)) > 0)
+    np.testing.assert_allclose(reversible, reference, rtol=1e-7)
+
+
+def test_reversible_memory_does_not_grow_with_the_steps():
+    setup = _setup(precision="float32")
+    observables = {"K": pf.Energy("kinetic")}
+
+    def temp_bytes(n_steps):
+        def loss(scale):
+            run = with_factors(setup, {"load": scale})
+            out = pf.observe(
+                run, observables, every=10, n_steps=n_steps, adjoint=pf.ReversibleAdjoint()
+            )
+            return jnp.sum(out["K"])
+
+        compiled = jax.jit(jax.grad(loss)).lower(jnp.asarray(1.0)).compile()
+        return compiled.memory_analysis().temp_size_in_bytes
+
+    short, long = temp_bytes(1000), temp_bytes(10000)
+    state_bytes = sum(x.nbytes for x in jax.tree_util.tree_leaves(setup.state))
+    # The observations themselves grow (n_obs floats); everything else is fixed.
+    assert long - short < 0.05 * short + 8 * 1000
+    assert short < 20 * state_bytes
+
+
+def test_vmap_of_the_reversible_gradient():
+    setup = _setup(precision="float64")
+    observables = {"K": pf.Energy("kinetic")}
+
+    def loss(scale):
+        run = with_factors(setup, {"load": scale})
+        out = pf.observe(run, observables, every=10, n_steps=60, adjoint=pf.ReversibleAdjoint())
+        return jnp.sum(out["K"])
+
+    scales = jnp.asarray([0.9, 1.1], jnp.float64)
+    batched = jax.vmap(jax.grad(loss))(scales)
+    one_by_one = [jax.grad(loss)(s) for s in scales]
+    np.testing.assert_allclose(batched, one_by_one, rtol=1e-10)
+
+
+def test_reversible_refusals():
+    setup = _setup({"degradation": "max_strain", "onset_ratio": 1.0, "break_ratio": 3.0})
+    with pytest.raises(pf.SceneError, match="MaxStrainDegradation law cannot be run backwards"):
+        pf.observe(
+            setup, {"K": pf.Energy("kinetic")}, every=10, n_steps=20, adjoint=pf.ReversibleAdjoint()
+        )
+    held = pf.load_scene(str(HELD)).build()
+    with pytest.raises(pf.SceneError, match="read the tracked energies"):
+        pf.observe(
+            held,
+            {"W": pf.Energy("external_work")},
+            every=10,
+            n_steps=20,
+            adjoint=pf.ReversibleAdjoint(),
+        )
+    with pytest.raises(TypeError, match="ReversibleAdjoint"):
+        pf.observe(held, {"K": pf.Energy("kinetic")}, every=10, n_steps=20, adjoint="reversible")
