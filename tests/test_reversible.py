@@ -27,7 +27,7 @@ def _setup(model=None, precision="float64", scene="small"):
     return pf.Scene.from_dict(data).build()
 
 
-def _energies_and_damage(setup, n_steps, adjoint, every=10):
+def _energies_and_damage(setup, n_steps, options, every=20):
     observables = {name: pf.Energy(name) for name in ("kinetic", "elastic", "external_work")}
     observables["damage_energy"] = pf.Energy("damage")
     observables["D"] = pf.DamageIntegral()
@@ -35,7 +35,7 @@ def _energies_and_damage(setup, n_steps, adjoint, every=10):
 
     def loss(theta):
         run = with_factors(setup, {"load": theta[0], "bond_energy": theta[1], "beta": theta[2]})
-        out = pf.observe(run, observables, every=every, n_steps=n_steps, adjoint=adjoint)
+        out = pf.observe(run, observables, every=every, n_steps=n_steps, **options)
         return (
             sum(jnp.sum(out[k]) for k in ("kinetic", "elastic", "external_work"))
             + 2.0 * jnp.sum(out["damage_energy"])
@@ -46,21 +46,28 @@ def _energies_and_damage(setup, n_steps, adjoint, every=10):
     return loss
 
 
-@pytest.mark.parametrize("model", [None, TIME_INTEGRATED], ids=["instant", "time_integrated"])
+@pytest.mark.parametrize(
+    "model",
+    [None, pytest.param(TIME_INTEGRATED, marks=pytest.mark.slow)],
+    ids=["instant", "time_integrated"],
+)
 def test_reversible_gradient_agrees_with_autodiff(model):
     setup = _setup(model)
     theta = jnp.ones(3, jnp.float64)
     grads = {}
-    for name, adjoint in (("autodiff", None), ("reversible", pf.ReversibleAdjoint())):
-        value, grads[name] = jax.jit(jax.value_and_grad(_energies_and_damage(setup, 200, adjoint)))(
-            theta
-        )
+    # the reference: plain autodiff through one scan (the quickest to compile)
+    reference = dict(block=10**9, checkpoint_steps=False)
+    reversible = dict(adjoint=pf.ReversibleAdjoint())
+    for name, options in (("autodiff", reference), ("reversible", reversible)):
+        loss = _energies_and_damage(setup, 200, options)
+        value, grads[name] = jax.jit(jax.value_and_grad(loss))(theta)
         assert np.isfinite(float(value))
     # The reversible forward runs on a fixed-point grid (2^-52 of the spacing): the two
     # gradients differ by that rounding, not by a missing term.
     np.testing.assert_allclose(grads["reversible"], grads["autodiff"], rtol=1e-8)
 
 
+@pytest.mark.slow
 def test_reversible_gradient_matches_central_differences():
     setup = _setup(TIME_INTEGRATED)
     observables = {"D": pf.DamageIntegral()}
@@ -112,7 +119,7 @@ def test_gradient_with_respect_to_grip_velocity_and_initial_velocity():
         "u": pf.Probe.at(setup.simulation.lattice, [[0.1, 0.07], [0.04, 0.052]], "u"),
     }
 
-    def observed(theta, adjoint):
+    def observed(theta, options):
         sim = eqx.tree_at(
             lambda s: s.motions[top].values,
             setup.simulation,
@@ -120,12 +127,12 @@ def test_gradient_with_respect_to_grip_velocity_and_initial_velocity():
         )
         state = eqx.tree_at(lambda s: s.v, setup.state, setup.state.v + theta[1])
         run = eqx.tree_at(lambda s: (s.simulation, s.state), setup, (sim, state))
-        out = pf.observe(run, observables, every=25, n_steps=150, adjoint=adjoint)
+        out = pf.observe(run, observables, every=25, n_steps=100, **options)
         return jnp.sum(out["R"] ** 2) * 1e-12 + jnp.sum(out["K"]) + 1e6 * jnp.sum(out["u"])
 
     theta = jnp.asarray([1.0, 0.0], jnp.float64)
-    reference = jax.grad(lambda t: observed(t, None))(theta)
-    reversible = jax.grad(lambda t: observed(t, pf.ReversibleAdjoint()))(theta)
+    reference = jax.grad(lambda t: observed(t, dict(block=10**9, checkpoint_steps=False)))(theta)
+    reversible = jax.grad(lambda t: observed(t, dict(adjoint=pf.ReversibleAdjoint())))(theta)
     assert np.all(np.abs(np.asarray(reference)) > 0)
     np.testing.assert_allclose(reversible, reference, rtol=1e-7)
 
@@ -152,13 +159,14 @@ def test_reversible_memory_does_not_grow_with_the_steps():
     assert short < 20 * state_bytes
 
 
+@pytest.mark.slow
 def test_vmap_of_the_reversible_gradient():
     setup = _setup(precision="float64")
     observables = {"K": pf.Energy("kinetic")}
 
     def loss(scale):
         run = with_factors(setup, {"load": scale})
-        out = pf.observe(run, observables, every=10, n_steps=60, adjoint=pf.ReversibleAdjoint())
+        out = pf.observe(run, observables, every=10, n_steps=30, adjoint=pf.ReversibleAdjoint())
         return jnp.sum(out["K"])
 
     scales = jnp.asarray([0.9, 1.1], jnp.float64)

@@ -232,16 +232,21 @@ def _backward(adjoint, sim, grid, state0, observables, every, n_obs, residuals, 
                 c["sim"] = _accumulate(c["sim"], part)
         return ((U_prev, W_prev, intact_prev_ext, history_prev), c), None
 
-    def reverse_interval(carry, xs):
-        j, cot_y, scal = xs
+    def observe_rebuilt(carry, n):
+        """The observation at step n (a multiple of every) added to the cotangents."""
         (U, W, _, history), c = carry
-        n = j * every
-        intact = final.intact | (broke_at > n.astype(broke_at.dtype))  # exact: breaking is monotone
+        j = n // every
+        intact = final.intact | (broke_at > n.astype(broke_at.dtype))  # exact: monotone
+        scal = jax.tree.map(lambda x: x[j - 1], scalars)
         state = rebuilt_state(sim, grid, final, n, U, W, intact, history, scal, U_start)
-        c = observe_at(c, state, cot_y)
-        steps = n - jnp.arange(every, dtype=n.dtype)
-        bonds = (U, W, sim.lattice.pad(intact, fill=False), history)
-        return lax.scan(reverse_step, (bonds, c), steps)[0], None
+        c = observe_at(c, state, jax.tree.map(lambda x: x[j], cot_out))
+        return (U, W, sim.lattice.pad(intact, fill=False), history), c
+
+    def observe_and_step(carry, n):
+        # One loop over the steps, the observations under a cond: nested scans (steps
+        # inside intervals) copied the whole carry each step, 5 ms a step on the paper grid.
+        carry = lax.cond(n % every == 0, observe_rebuilt, lambda carry, n: carry, carry, n)
+        return reverse_step(carry, n)
 
     scalar = jnp.zeros((), dt.dtype)
     c0 = dict(
@@ -262,12 +267,10 @@ def _backward(adjoint, sim, grid, state0, observables, every, n_obs, residuals, 
         _forward_shapes(cot_out, final, sim, observables, n_obs),
         is_leaf=lambda x: x is None,
     )
-    later = jax.tree.map(lambda x: x[1:][::-1], cot_out)
-    scal = jax.tree.map(lambda x: x[::-1], scalars)
-    js = jnp.arange(n_obs, 0, -1, dtype=jnp.int32)
     W_final = add(V_final, grid.count(final.a * (dt * dt / (2.0 * grid.q))))
     carry = ((U_final, W_final, sim.lattice.pad(final.intact, fill=False), final.history), c0)
-    ((U_first, _, _, _), c), _ = lax.scan(reverse_interval, carry, (js, later, scal))
+    steps = jnp.arange(n_obs * every, 0, -1, dtype=jnp.int32)
+    ((U_first, _, _, _), c), _ = lax.scan(observe_and_step, carry, steps)
     drift_seen = _largest(grid.real(subtract(U_first, U_start))) / scale
     c = observe_at(c, state0, jax.tree.map(lambda x: x[0], cot_out))
     c_sim = _accumulate(c["sim"], params_vjp(c["params"])[0])

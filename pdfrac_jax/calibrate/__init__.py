@@ -28,12 +28,13 @@ from ._fit import CalibrationTarget as CalibrationTarget
 from ._fit import FitSpec as FitSpec
 from ._fit import calibrate_lattice as calibrate_lattice
 from ._fit import run_calibration as run_calibration
-from ._inverse import InverseJob as InverseJob
+from ._inverse import gauss_newton as gauss_newton
 from ._inverse import read_record as read_record
 from ._inverse import run_inverse as run_inverse
-from ._inverse import run_inverse_job as run_inverse_job
 from ._inverse import with_factors as with_factors
 from ._inverse import write_record as write_record
+from ._inverse_job import InverseJob as InverseJob
+from ._inverse_job import run_inverse_job as run_inverse_job
 from ._lattice_properties import bond_break_energy as bond_break_energy
 from ._lattice_properties import continuum_strength as continuum_strength
 from ._lattice_properties import effective_properties as effective_properties

@@ -13,7 +13,6 @@ scales beta at a fixed C, "load" scales every load field.
 
 import functools
 import time
-from typing import Any
 
 import equinox as eqx
 import h5py
@@ -22,11 +21,9 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from .._adjoint import ReversibleAdjoint
 from .._errors import SceneError
 from .._observe import CrackExtent, DamageIntegral, Energy, Probe, observe
-from ..scene import Spec
-from ..scene._schema import check_choice
-from ..scene._specs import require
 
 PARAMETERS = ("bond_energy", "beta", "load")
 OBSERVABLES = ("probe_u", "kinetic", "elastic", "damage_integral", "crack_extent")
@@ -106,10 +103,73 @@ def read_record(path):
         ) from None
 
 
-def _loss_value(log_factors, setup, observables, target, scale, every, n_steps):
+def _adjoint_for(setup):
+    """The reversible adjoint (about 2.5 forward runs a gradient, flat memory) where the
+    scene's law allows it, else observe's default."""
+    law = setup.simulation.model.degradation
+    return ReversibleAdjoint() if law.irreversible is None else None
+
+
+def _prediction(log_factors, setup, observables, every, n_steps, adjoint=None):
     factors = {k: jnp.exp(v) for k, v in log_factors.items()}
-    pred = observe(with_factors(setup, factors), observables, every=every, n_steps=n_steps)
-    return sum(jnp.mean((pred[k] - target[k]) ** 2) / scale[k] for k in target)
+    run = with_factors(setup, factors)
+    return observe(run, observables, every=every, n_steps=n_steps, adjoint=adjoint)
+
+
+def _residuals(log_factors, setup, observables, target, scale, every, n_steps, adjoint=None):
+    """The misfits, weighted so that their sum of squares is the loss: each series over
+    the square root of its length times its mean square."""
+    pred = _prediction(log_factors, setup, observables, every, n_steps, adjoint)
+    return jnp.concatenate(
+        [jnp.ravel(pred[k] - target[k]) / jnp.sqrt(target[k].size * scale[k]) for k in target]
+    )
+
+
+def _loss_value(log_factors, setup, observables, target, scale, every, n_steps, adjoint=None):
+    residuals = _residuals(log_factors, setup, observables, target, scale, every, n_steps, adjoint)
+    return jnp.sum(residuals**2)
+
+
+@eqx.filter_jit
+def _jacobian(theta, setup, observables, target, scale, every, n_steps):
+    """(residuals, d residuals / d log-factors) by forward mode (one jvp per parameter)."""
+
+    def residuals(th):
+        return _residuals(th, setup, observables, target, scale, every, n_steps)
+
+    return residuals(theta), jax.jacfwd(residuals)(theta)
+
+
+def gauss_newton(residuals, jacobian, names):
+    """The Gauss-Newton approximation at an optimum, from the weighted residuals r [N] and
+    their Jacobian J [N, p] with respect to the log-factors.
+
+    Returns:
+        A dict: sigma2 = |r|^2 / (N - p) (the misfit's variance in the loss's units),
+        covariance of the log-factors sigma2 (J^T J)^-1 [p, p], std of the factors
+        (exp(theta) times that of theta: relative errors), correlation [p, p], the
+        eigenvalues of J^T J (ascending) and their eigenvectors (columns: the weakest
+        direction first, the valley along which a fit is least determined) and their
+        condition number.
+    """
+    r, J = np.asarray(residuals, np.float64), np.asarray(jacobian, np.float64)
+    n, p = J.shape
+    normal = J.T @ J
+    sigma2 = float(r @ r) / max(n - p, 1)
+    covariance = sigma2 * np.linalg.pinv(normal)
+    std = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+    correlation = covariance / np.maximum(np.outer(std, std), np.finfo(float).tiny)
+    eigenvalues, eigenvectors = np.linalg.eigh(normal)
+    return dict(
+        names=list(names),
+        sigma2=sigma2,
+        covariance=covariance,
+        std=std,
+        correlation=correlation,
+        eigenvalues=eigenvalues,
+        eigenvectors=eigenvectors,
+        condition=float(eigenvalues[-1] / max(eigenvalues[0], np.finfo(float).tiny)),
+    )
 
 
 @functools.lru_cache
@@ -118,14 +178,16 @@ def _optimizer(learning_rate):
 
 
 @eqx.filter_jit
-def _fit_step(theta, opt_state, optimizer, setup, observables, target, scale, every, n_steps):
+def _fit_step(
+    theta, opt_state, optimizer, setup, observables, target, scale, every, n_steps, adjoint
+):
     """One optimizer step, compiled once for every fit of the same Setup structure: the
     L-BFGS line search traces the loss inside its loop, so an uncompiled update compiled
     the whole run anew at every iteration (20 s each, and the JIT ran out of code memory
     after ~45 iterations)."""
 
     def loss(th):
-        return _loss_value(th, setup, observables, target, scale, every, n_steps)
+        return _loss_value(th, setup, observables, target, scale, every, n_steps, adjoint)
 
     value, grad = jax.value_and_grad(loss)(theta)
     updates, opt_state = optimizer.update(
@@ -134,14 +196,31 @@ def _fit_step(theta, opt_state, optimizer, setup, observables, target, scale, ev
     return optax.apply_updates(theta, updates), opt_state, value
 
 
-def run_inverse(setup, record: str, parameters: dict, *, steps=60, learning_rate=None, out=None):
+def run_inverse(
+    setup,
+    record: str,
+    parameters: dict,
+    *,
+    steps=60,
+    learning_rate=None,
+    gauss_newton_steps=4,
+    covariance: bool = True,
+    out=None,
+):
     """Fit `parameters` ({name: start factor}) of `setup` to `record` on the log-factors
-    by optax's L-BFGS with a zoom line search (or Adam with `learning_rate`); the loss is
-    the sum over observables of the mean squared misfit over the record's mean square.
-    Returns a dict: factors, loss history, iterations, wall_s.
+    by optax's L-BFGS with a zoom line search (or Adam with `learning_rate`), then
+    `gauss_newton_steps` Levenberg-Marquardt steps (J by forward mode); the loss is the
+    sum over observables of the mean squared misfit over the record's mean square.
+    Gradients through the reversible adjoint where the law allows it.
+
+    Returns:
+        A dict: factors, loss history, iterations, wall_s, and gauss_newton (see
+        `gauss_newton`: the covariance at the optimum, its spread and its valley; None
+        with covariance=False and no Gauss-Newton steps).
 
     Adam (lr 0.04, 80 iterations) stalled in the valley where load and stiffness trade
-    off (loss 3e-3, factors 9-38% off); L-BFGS follows it."""
+    off (loss 3e-3, factors 9-38% off); L-BFGS follows it, and stopped ten times above
+    the noise floor from one noise seed in three: the Gauss-Newton steps finish it."""
     for name in parameters:
         if name not in PARAMETERS:
             raise SceneError(f"inverse.parameters: {name!r} is not one of {PARAMETERS}.")
@@ -152,6 +231,7 @@ def run_inverse(setup, record: str, parameters: dict, *, steps=60, learning_rate
     scale = {k: jnp.mean(v**2) for k, v in target.items()}
 
     theta = {k: jnp.log(jnp.asarray(v, dtype)) for k, v in parameters.items()}
+    adjoint = _adjoint_for(setup)
     optimizer = _optimizer(learning_rate)
     opt_state = optimizer.init(theta)
     history, start = [], time.perf_counter()
@@ -161,140 +241,55 @@ def run_inverse(setup, record: str, parameters: dict, *, steps=60, learning_rate
         # dtype promotion (the tests' setting) refuses.
         with jax.numpy_dtype_promotion("standard"):
             theta, opt_state, value = _fit_step(
-                theta, opt_state, optimizer, setup, observables, target, scale, every, n_steps
+                theta,
+                opt_state,
+                optimizer,
+                setup,
+                observables,
+                target,
+                scale,
+                every,
+                n_steps,
+                adjoint,
             )
         history.append(float(value))
         if out is not None and (i % 5 == 0 or i == steps - 1):
             out(f"  iteration {i:3d}: loss {float(value):.3e}; factors {shown}")
+    names = sorted(theta)
+    vector = jnp.stack([theta[k] for k in names])
+    if not (covariance or gauss_newton_steps):
+        return dict(
+            factors={k: float(jnp.exp(theta[k])) for k in names},
+            loss=history,
+            iterations=steps,
+            wall_s=time.perf_counter() - start,
+            gauss_newton=None,
+        )
+
+    def jacobian_at(v):
+        return _jacobian(
+            dict(zip(names, v, strict=True)), setup, observables, target, scale, every, n_steps
+        )
+
+    residuals, jac = jacobian_at(vector)
+    jac = jnp.stack([jac[k] for k in names], axis=-1)
+    damping = 1e-3
+    for _ in range(gauss_newton_steps):  # Levenberg-Marquardt on the log-factors
+        normal = jac.T @ jac
+        step = jnp.linalg.solve(normal + damping * jnp.diag(jnp.diag(normal)), jac.T @ residuals)
+        trial_residuals, trial_jac = jacobian_at(vector - step)
+        if float(jnp.sum(trial_residuals**2)) < float(jnp.sum(residuals**2)):
+            vector, residuals, damping = vector - step, trial_residuals, damping / 10
+            jac = jnp.stack([trial_jac[k] for k in names], axis=-1)
+            history.append(float(jnp.sum(residuals**2)))
+        else:
+            damping *= 10
+    if out is not None and gauss_newton_steps:
+        out(f"  after {gauss_newton_steps} Gauss-Newton steps: loss {history[-1]:.3e}")
     return dict(
-        factors={k: float(jnp.exp(v)) for k, v in theta.items()},
+        factors={k: float(jnp.exp(v)) for k, v in zip(names, vector, strict=True)},
         loss=history,
         iterations=steps,
         wall_s=time.perf_counter() - start,
+        gauss_newton=gauss_newton(residuals, jac, names) | {"factors": np.exp(vector)},
     )
-
-
-# ---- the job file (`pdfrac calibrate JOB.toml` with an [inverse] table) ----------------
-class SyntheticSpec(Spec):
-    """Make the record from the job's scene first (its own parameters are the truth)."""
-
-    section = "inverse.synthetic"
-    observables: tuple[str, ...]
-    every: int
-    n_steps: int
-    probe_points: tuple[tuple[float, ...], ...] = ()
-    noise: float = 0.0
-    seeds: tuple[int, ...] = (0,)
-
-    def validate(self):
-        for name in self.observables:
-            check_choice("inverse.synthetic.observables[]", name, OBSERVABLES)
-        require(
-            self.every >= 1 and self.n_steps >= self.every,
-            "inverse.synthetic: need 1 <= every <= n_steps.",
-        )
-        require(
-            0 <= self.noise < 1, f"inverse.synthetic.noise = {self.noise!r} must lie in [0, 1)."
-        )
-        require(bool(self.seeds), "inverse.synthetic.seeds: give at least one seed.")
-
-
-class InverseSpec(Spec):
-    """What to fit (start factors on the scene's values) to which record."""
-
-    section = "inverse"
-    scene: str
-    record: str
-    start: Any  # {parameter: start factor}
-    steps: int = 30
-    learning_rate: float | None = None  # None: L-BFGS; a number: Adam with it
-    synthetic: SyntheticSpec | None = None
-
-    def validate(self):
-        for name, value in self.start.items():
-            check_choice("inverse.start", name, PARAMETERS)
-            require(
-                isinstance(value, int | float) and not isinstance(value, bool) and value > 0,
-                f"inverse.start.{name} = {value!r} must be a positive factor.",
-            )
-        require(self.steps >= 1, f"inverse.steps = {self.steps!r} must be >= 1.")
-
-
-class InverseJob(Spec):
-    section = "scene"
-    what = "the inverse job"
-    inverse: InverseSpec
-    title: str = ""
-
-
-def run_inverse_job(path: str, out=print) -> str:
-    """Run an inverse job file; returns its report (also written next to it)."""
-    import os
-    import tomllib
-
-    from ..scene import load_scene
-
-    with open(path, "rb") as f:
-        job = InverseJob.from_dict(tomllib.load(f))
-    spec = job.inverse
-    here = os.path.dirname(os.path.abspath(path))
-
-    def local(name):
-        return name if os.path.isabs(name) else os.path.join(here, name)
-
-    scene_ref = spec.scene if not spec.scene.endswith(".toml") else local(spec.scene)
-    setup = load_scene(scene_ref).build()
-    lines = [
-        f"inverse job: {job.title or path}",
-        f"scene: {spec.scene}; start factors {dict(spec.start)}",
-    ]
-    syn = spec.synthetic
-    runs = []
-    for seed in syn.seeds if syn else (None,):
-        record = local(spec.record)
-        if syn:
-            if len(syn.seeds) > 1:
-                record = record.replace(".h5", f"_seed{seed}.h5")
-            write_record(
-                record,
-                setup,
-                syn.observables,
-                every=syn.every,
-                n_steps=syn.n_steps,
-                probe_points=syn.probe_points,
-                noise=syn.noise,
-                seed=seed,
-            )
-            out(f"record {record} (synthetic, noise {syn.noise:g}, seed {seed})")
-        result = run_inverse(
-            setup,
-            record,
-            dict(spec.start),
-            steps=spec.steps,
-            learning_rate=spec.learning_rate,
-            out=out,
-        )
-        runs.append(result)
-        errors = ", ".join(
-            f"{k} {v:.5f} ({100 * (v - 1):+.3f}%)" for k, v in result["factors"].items()
-        )
-        lines.append(
-            f"record {os.path.basename(record)}: {result['iterations']} iterations in "
-            f"{result['wall_s']:.1f} s; loss {result['loss'][0]:.3e} -> {result['loss'][-1]:.3e}; "
-            f"recovered factors (truth 1 for a synthetic record): {errors}"
-        )
-    if len(runs) > 1:
-        for name in spec.start:
-            values = np.asarray([r["factors"][name] for r in runs])
-            lines.append(
-                f"{name}: mean {values.mean():.5f}, spread (std) {values.std(ddof=1):.5f} "
-                f"over {len(runs)} noise seeds"
-            )
-    lines.append(
-        "loss along the way (first run, every 5 iterations): "
-        + ", ".join(f"{v:.2e}" for v in runs[0]["loss"][::5])
-    )
-    report = "\n".join(lines)
-    with open(os.path.splitext(path)[0] + "_report.txt", "w") as f:
-        f.write(report + "\n")
-    return report
