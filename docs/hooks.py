@@ -27,6 +27,7 @@ FIRST = {
         "Solution",
         "read_run",
         "observe",
+        "ReversibleAdjoint",
         "Sweep",
         "solve_sweep",
         "SweepSolution",

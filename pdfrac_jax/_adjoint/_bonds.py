@@ -59,8 +59,25 @@ def _bond_terms(params, k, r, hist_old, ok_old, ok_new, protected, track_energy)
     return coef[k] * gam * slope, hist, released
 
 
+def _accumulate(total, part):
+    """total + part, entry by entry of the params tuple (None entries: not varied)."""
+    return tuple(
+        t if p is None else jax.tree.map(jnp.add, t, eqx.filter(p, eqx.is_inexact_array))
+        for t, p in zip(total, part, strict=True)
+    )
+
+
 def reverse_bond_pass(
-    sim, params, u, intact_ext, history, broke_ext, cot_force, cot_history, cot_released
+    sim,
+    params,
+    u,
+    intact_ext,
+    history,
+    broke_ext,
+    cot_force,
+    cot_history,
+    cot_released,
+    differentiate=(True,) * 5,
 ):
     """The bond pass of the step that ended at u (= u'), backwards.
 
@@ -72,6 +89,8 @@ def reverse_bond_pass(
         cot_force: the cotangent of the force density [d, *grid]; cot_history: of the
             new history (None without one); cot_released: of the released energy per
             node [*grid] (the damage energy's cotangent; zeros without energy tracking).
+        differentiate: per entry of params, whether its cotangent is wanted (the others
+            cost no reduction a step: a fit of the load differentiates none of them).
 
     Returns:
         (force at u with the given bond state, intact_ext and history before the step,
@@ -91,6 +110,8 @@ def reverse_bond_pass(
     coef = force_coefficients(sim.model, lattice)
     mags, cot_r, hist_old_k, cot_hist_old_k = [], [], [], []
     cot_params = jax.tree.map(jnp.zeros_like, eqx.filter(params, eqx.is_inexact_array))
+    varied = tuple(p if d else None for p, d in zip(params, differentiate, strict=True))
+    fixed = tuple(None if d else p for p, d in zip(params, differentiate, strict=True))
     for k in range(len(lattice.offsets)):
         prot = None if protected is None else protected[k]
         hist_old = None
@@ -101,13 +122,15 @@ def reverse_bond_pass(
             hist_old_k.append(lattice.interior(hist_old))
 
         def terms(p, r_k, h_old, k=k, prot=prot):
+            p = tuple(f if v is None else v for v, f in zip(p, fixed, strict=True))
             return _bond_terms(p, k, r_k, h_old, old_ext[k], intact_ext[k], prot, sim.track_energy)
 
-        _, vjp = eqx.filter_vjp(terms, params, r[k], hist_old)
+        _, vjp = eqx.filter_vjp(terms, varied, r[k], hist_old)
         cot_mag = -sqrt_L[k] * r_of_cot[k]
         cot_h = None if hist_ext is None else cot_hist_ext[k]
         p_bar, r_bar, h_bar = vjp((cot_mag, cot_h, cot_released_ext))
-        cot_params = jax.tree.map(jnp.add, cot_params, eqx.filter(p_bar, eqx.is_inexact_array))
+        if any(differentiate):
+            cot_params = _accumulate(cot_params, p_bar)
         # The force as the forward step computes it, bit for bit (the VJP's own primal
         # differs in the last bits, and the fixed-point reversal needs the same integers).
         gam = law.gamma(intact_ext[k], None if hist_ext is None else hist_ext[k], r_c)

@@ -150,7 +150,27 @@ def _or_zeros(x, like):
     return jnp.zeros_like(like) if x is None else x
 
 
-def _backward(adjoint, sim, grid, state0, observables, every, n_obs, residuals, cot_out):
+def _differentiated(perturbed_sim) -> tuple[bool, ...]:
+    """Per entry of `bond_parameters`, whether any Simulation array it comes from is
+    differentiated (equinox's perturbed flags)."""
+
+    def any_of(*trees):
+        return any(bool(x) for tree in trees for x in jax.tree.leaves(tree))
+
+    model, lattice = perturbed_sim.model, perturbed_sim.lattice
+    geometry = any_of(model.influence, lattice.spacing, lattice.horizon)
+    return (
+        any_of(model.potential),
+        any_of(model.degradation),
+        geometry,
+        geometry,
+        any_of(perturbed_sim.dt),
+    )
+
+
+def _backward(
+    adjoint, sim, grid, state0, observables, every, n_obs, residuals, cot_out, differentiate
+):
     final, U_final, V_final, broke_at, scalars = residuals
     dt, shape = sim.dt, sim.lattice.shape
     U_start, V_start = to_fixed(sim, grid, state0)
@@ -200,6 +220,7 @@ def _backward(adjoint, sim, grid, state0, observables, every, n_obs, residuals, 
             c_force,
             c["history"] if has_history else None,
             c_released,
+            differentiate,
         )
         a, _ = kick(sim, u, zero, force, t_prev, t_n)
         U_prev, W_prev = fixed_step_back(sim, grid, n, U, W, a, U_start)
@@ -232,21 +253,26 @@ def _backward(adjoint, sim, grid, state0, observables, every, n_obs, residuals, 
                 c["sim"] = _accumulate(c["sim"], part)
         return ((U_prev, W_prev, intact_prev_ext, history_prev), c), None
 
-    def observe_rebuilt(carry, n):
-        """The observation at step n (a multiple of every) added to the cotangents."""
-        (U, W, _, history), c = carry
+    def observed(U, W, history, n):
+        """The cotangents that the observation at step n (a multiple of every) adds."""
         j = n // every
         intact = final.intact | (broke_at > n.astype(broke_at.dtype))  # exact: monotone
         scal = jax.tree.map(lambda x: x[j - 1], scalars)
         state = rebuilt_state(sim, grid, final, n, U, W, intact, history, scal, U_start)
-        c = observe_at(c, state, jax.tree.map(lambda x: x[j], cot_out))
-        return (U, W, sim.lattice.pad(intact, fill=False), history), c
+        return observe_at(c0, state, jax.tree.map(lambda x: x[j], cot_out))
 
     def observe_and_step(carry, n):
-        # One loop over the steps, the observations under a cond: nested scans (steps
-        # inside intervals) copied the whole carry each step, 5 ms a step on the paper grid.
-        carry = lax.cond(n % every == 0, observe_rebuilt, lambda carry, n: carry, carry, n)
-        return reverse_step(carry, n)
+        # One loop over the steps, the observations' cotangents from a cond whose operands
+        # are small (nested scans, or a cond over the whole carry, copied the carry each
+        # step: 3-5 ms a step on the paper grid).
+        (U, W, _, history), c = carry
+        added = lax.cond(n % every == 0, observed, lambda *_: c0, U, W, history, n)
+        c = dict(c)
+        for name, value in added.items():
+            if name == "params":
+                continue
+            c[name] = jax.tree.map(jnp.add, c[name], value)
+        return reverse_step((carry[0], c), n)
 
     scalar = jnp.zeros((), dt.dtype)
     c0 = dict(
@@ -343,4 +369,7 @@ def _reversible_fwd(perturbed, vjp_arg, grid, adjoint, every, n_obs):
 @_reversible.def_bwd
 def _reversible_bwd(residuals, cot_out, perturbed, vjp_arg, grid, adjoint, every, n_obs):
     sim, state, observables = vjp_arg
-    return _backward(adjoint, sim, grid, state, observables, every, n_obs, residuals, cot_out)
+    differentiate = _differentiated(perturbed[0])
+    return _backward(
+        adjoint, sim, grid, state, observables, every, n_obs, residuals, cot_out, differentiate
+    )

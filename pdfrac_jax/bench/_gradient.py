@@ -9,6 +9,9 @@ import numpy as np
 
 # (built-in scene, steps): the small plate at three lengths and the paper's run.
 CASES = (("small", 1000), ("small", 5000), ("small", 10000), ("paper_branching", 1800))
+# binomial checkpointing (observe(checkpoints=8)) measured 6.3-12x the forward at ~25x the
+# state: docs/differentiating.md keeps those figures; the table compares the default and
+# the reversible adjoint.
 
 
 def _variants():
@@ -17,7 +20,6 @@ def _variants():
     # name -> observe keywords
     return {
         "checkpointed (default)": dict(block=None, checkpoint_steps=True),
-        "binomial 8 + steps": dict(checkpoints=8, checkpoint_steps=True),
         "reversible": dict(adjoint=ReversibleAdjoint()),
     }
 
