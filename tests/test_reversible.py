@@ -108,6 +108,7 @@ def test_reversible_forward_is_the_run_to_rounding():
     np.testing.assert_allclose(fixed["D"], plain["D"], rtol=1e-5)
 
 
+@pytest.mark.slow
 def test_gradient_with_respect_to_grip_velocity_and_initial_velocity():
     data = pf.load_scene(str(HELD)).to_dict()
     data["precision"] = "float64"
@@ -137,6 +138,7 @@ def test_gradient_with_respect_to_grip_velocity_and_initial_velocity():
     np.testing.assert_allclose(reversible, reference, rtol=1e-7)
 
 
+@pytest.mark.slow
 def test_reversible_memory_does_not_grow_with_the_steps():
     setup = _setup(precision="float32")
     observables = {"K": pf.Energy("kinetic")}

@@ -7,7 +7,8 @@ from jax import lax
 from .._stepper import kick
 from ._bonds import bond_parameters, reverse_bond_pass
 from ._fixed import add, fixed_point_simulation, fixed_step_back
-from ._reversible import _forward, check_reversible
+from ._forward import _forward
+from ._reversible import check_reversible
 
 
 class _Displacement(eqx.Module):

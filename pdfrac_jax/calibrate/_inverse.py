@@ -168,7 +168,7 @@ def gauss_newton(residuals, jacobian, names):
         correlation=correlation,
         eigenvalues=eigenvalues,
         eigenvectors=eigenvectors,
-        condition=float(eigenvalues[-1] / max(eigenvalues[0], np.finfo(float).tiny)),
+        condition=float(eigenvalues[-1] / eigenvalues[0]) if eigenvalues[0] > 0 else np.inf,
     )
 
 
