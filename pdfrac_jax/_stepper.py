@@ -97,6 +97,14 @@ def step(sim: Simulation, state: State) -> State:
     # of a 100 us run), a product is off by one rounding.
     t_new = (state.step + 1).astype(dt.dtype) * dt
     a, v = kick(sim, state.u, v_half, force, state.time, t_new)
+    return finish_step(sim, state, (u, v, a), du, (intact, history), released, t_new)
+
+
+def finish_step(sim: Simulation, state: State, fields, du, bonds, released, t_new) -> State:
+    """The state after a step from its new (u, v, a) and (intact, history): the step's
+    external work and released energy added to the pending arrays, time and step on."""
+    u, v, a = fields
+    intact, history = bonds
     pending_work = state.pending_external_work
     pending_damage = state.pending_damage_energy
     if sim.track_energy:
@@ -117,17 +125,7 @@ def step(sim: Simulation, state: State) -> State:
             s.pending_damage_energy,
         ),
         state,
-        (
-            u,
-            v,
-            a,
-            intact,
-            history,
-            t_new,
-            state.step + 1,
-            pending_work,
-            pending_damage,
-        ),
+        (u, v, a, intact, history, t_new, state.step + 1, pending_work, pending_damage),
         is_leaf=lambda x: x is None,
     )
 

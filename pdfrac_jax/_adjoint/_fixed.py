@@ -18,7 +18,7 @@ import jax.numpy as jnp
 from .._conditions._box import window
 from .._conditions._motion import _hold_each
 from .._state import State
-from .._stepper import bond_update, kick, step_work
+from .._stepper import bond_update, finish_step, kick
 
 # u's grid: q = 2^-50 of the largest power of two <= h; U holds 2^61 q (2^11 spacings).
 _FRACTION_BITS = 50
@@ -134,27 +134,7 @@ def fixed_step(sim, grid: Grid, state: State, U, V):
 
         V_new = _hold_fixed(sim.motions, V_new, t, velocity)
     v = grid.real(V_new) / dt
-    pending_work = state.pending_external_work
-    pending_damage = state.pending_damage_energy
-    if sim.track_energy:
-        pending_work = step_work(sim, pending_work, (state.v, state.a), (v, a), du, t, t_new)
-        pending_damage = pending_damage + released
-    new = eqx.tree_at(
-        lambda s: (
-            s.u,
-            s.v,
-            s.a,
-            s.intact,
-            s.history,
-            s.time,
-            s.step,
-            s.pending_external_work,
-            s.pending_damage_energy,
-        ),
-        state,
-        (u, v, a, intact, history, t_new, state.step + 1, pending_work, pending_damage),
-        is_leaf=lambda x: x is None,
-    )
+    new = finish_step(sim, state, (u, v, a), du, (intact, history), released, t_new)
     return new, U_new, V_new
 
 

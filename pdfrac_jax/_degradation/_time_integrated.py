@@ -54,17 +54,17 @@ class TimeIntegratedDegradation(AbstractDegradation):
         return step + jax.lax.stop_gradient(jnp.round(step / q) * q - step)
 
     def update(self, intact, history, r, r_c, dt):
-        if self.history_quantum is None:
-            history = history + dt * jnp.maximum(r - self.onset_ratio * r_c, 0.0)
-            return intact & (history < self.failure_integral), history
         grown = history + self._increment(r, r_c, dt)
         ok = intact & (grown < self.failure_integral)
+        if self.history_quantum is None:
+            return ok, grown
         return ok, jnp.where(ok, grown, history)
 
     def previous_history(self, intact, history, r, r_c, dt):
+        shrunk = history - self._increment(r, r_c, dt)
         if self.history_quantum is None:
-            return history - dt * jnp.maximum(r - self.onset_ratio * r_c, 0.0)
-        return jnp.where(intact, history - self._increment(r, r_c, dt), history)
+            return shrunk
+        return jnp.where(intact, shrunk, history)
 
     def quantized(self, quantum):
         return eqx.tree_at(
