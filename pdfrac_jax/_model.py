@@ -9,6 +9,7 @@ Nodes carry the volume V = h^d. In 2D everything is per unit thickness (E in J/m
 """
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 from jax import lax
 from jaxtyping import Array, Bool, Float
@@ -97,7 +98,7 @@ def force_density(
     for k in range(len(lattice.offsets)):
         slope = model.potential.dg(r[k]) if dg is None else dg[k]
         mags.append(coef[k] * gamma[k] * slope)
-    return bond_divergence(lattice, mags)
+    return bond_divergence(lattice, mags, tangent_once=model.degradation.tangent_once)
 
 
 def force_coefficients(model: Model, lattice: Lattice) -> Float[Array, " bonds"]:
@@ -105,10 +106,35 @@ def force_coefficients(model: Model, lattice: Lattice) -> Float[Array, " bonds"]
     return 2.0 * kernel(model, lattice) * lattice.node_volume() / jnp.sqrt(lattice.bond_lengths())
 
 
-def bond_divergence(lattice: Lattice, mags: list) -> Float[Array, "dim *grid"]:
+def bond_divergence(
+    lattice: Lattice, mags: list, *, tangent_once: bool = False
+) -> Float[Array, "dim *grid"]:
     """sum_k e_k (m_k(x) - m_k(x - o_k)) at each node: bond magnitudes m_k (on the grid
     or the extended domain) to node vectors. The force is this of its bond magnitudes;
-    the transpose of `bond_r` is minus this of r / sqrt(L) (the reversible adjoint's)."""
+    the transpose of `bond_r` is minus this of r / sqrt(L) (the reversible adjoint's).
+
+    tangent_once: in forward mode, make the magnitudes' tangents as one array first.
+    Fused into the gather, each bond's tangent was recomputed at every shifted read and
+    component where gamma has a tangent (the time-integrated law: a jvp cost 10x the
+    step, 2x with it); it costs autodiff's reverse mode 10-20% and memory, so the law
+    says (`tangent_once`)."""
+    if not tangent_once:
+        return _divergence(lattice, mags)
+
+    @jax.custom_jvp
+    def divergence(mags):
+        return _divergence(lattice, mags)
+
+    @divergence.defjvp
+    def _tangent(primals, tangents):
+        (mags,), (dmags,) = primals, tangents
+        stacked = lax.optimization_barrier(jnp.stack(dmags))
+        return divergence(mags), _divergence(lattice, list(stacked))
+
+    return divergence(list(mags))
+
+
+def _divergence(lattice: Lattice, mags: list) -> Float[Array, "dim *grid"]:
     e = lattice.unit_vectors
     # The bond k at i pushes i by +e_k mag and i + o_k by -e_k mag. Each node gathers
     # its reverse share by a shifted read of mag (no scatter), one component at a time

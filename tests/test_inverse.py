@@ -88,3 +88,92 @@ def test_fit_reports_the_gauss_newton_spread(tmp_path):
     assert gn["names"] == ["beta", "load"]
     assert np.all(gn["std"] > 0) and np.all(gn["std"] < 0.1)
     assert result["loss"][-1] <= min(result["loss"][:3])
+
+
+def test_a_record_at_half_the_time_step_is_fitted_at_the_same_times(tmp_path):
+    from pdfrac_jax.calibrate import read_record
+    from pdfrac_jax.calibrate._inverse import misfit_for
+
+    setup = _setup()
+    fine = pf.load_scene(str(ROOT / "calibration" / "inverse_plate.toml"))
+    dt = float(setup.simulation.dt)
+    data = fine.to_dict()
+    data["time"]["dt"] = dt / 2
+    fine_setup = type(fine).from_dict(data).build()
+    record = tmp_path / "fine.h5"
+    write_record(record, fine_setup, NAMES, every=20, n_steps=80, probe_points=POINTS)
+    assert read_record(record).dt == pytest.approx(dt / 2, rel=1e-12)
+    misfit = misfit_for(setup, str(record))
+    assert (misfit.every, misfit.n_steps) == (10, 40)
+    # the same motion at twice the step: the misfit is Verlet's O(dt^2) difference
+    assert float(misfit.loss({"load": np.float64(0.0)}, setup)) < 1e-4
+    assert float(misfit.loss({"load": np.float64(0.05)}, setup)) > 1e-3
+    data["time"]["dt"] = dt / 1.5
+    odd = type(fine).from_dict(data).build()
+    write_record(record, odd, NAMES, every=2, n_steps=12, probe_points=POINTS)
+    with pytest.raises(pf.SceneError, match=r"falls? between the fitting scene's steps"):
+        misfit_for(setup, str(record))
+
+
+def test_multi_start_keeps_the_start_with_the_lowest_loss(tmp_path):
+    setup = _setup()
+    record = tmp_path / "record.h5"
+    write_record(record, setup, NAMES, every=10, n_steps=40, probe_points=POINTS)
+    result = run_inverse(
+        setup,
+        str(record),
+        {"load": 1.6, "beta": 0.6},
+        starts=[{"load": 1.05, "beta": 1.0}, {"load": 0.5, "beta": 1.5}],
+        start_steps=1,
+        steps=2,
+        gauss_newton_steps=0,
+        covariance=False,
+    )
+    losses = result["start_losses"]
+    assert len(losses) == 3 and result["start_index"] == int(np.argmin(losses))
+    assert len(result["loss"]) == 2  # the kept start's history
+    assert result["loss"][-1] <= min(losses) * (1 + 1e-9)
+
+
+def test_inverse_job_starts_and_overrides_are_checked():
+    base = {"scene": "small", "record": "r.h5", "start": {"load": 1.3}}
+    with pytest.raises(pf.SceneError, match=r"inverse.starts\[0\] names \['beta'\]"):
+        InverseJob.from_dict({"inverse": base | {"starts": [{"beta": 0.7}]}})
+    with pytest.raises(pf.SceneError, match=r"inverse.overrides = 3 must be a table"):
+        InverseJob.from_dict({"inverse": base | {"overrides": 3}})
+    with pytest.raises(pf.SceneError, match=r"start_steps = 5 must lie in \[1, steps = 2\]"):
+        InverseJob.from_dict(
+            {"inverse": base | {"steps": 2, "start_steps": 5, "starts": [{"load": 1.1}]}}
+        )
+    with pytest.raises(pf.SceneError, match=r"inverse.steps = 0 must be >= 1 \(or 0 with"):
+        InverseJob.from_dict({"inverse": base | {"steps": 0, "gauss_newton_steps": 0}})
+
+
+def test_loss_landscape_is_the_fit_loss_and_sensitivities_add_up(tmp_path):
+    from pdfrac_jax.calibrate import loss_landscape, observable_sensitivity
+
+    setup = _setup()
+    record = tmp_path / "record.h5"
+    write_record(record, setup, NAMES, every=10, n_steps=40, probe_points=POINTS)
+    losses = loss_landscape(
+        setup, str(record), {"load": [1.0, 1.1, 0.9], "beta": [1.0, 1.0, 1.2]}, batch=2
+    )
+    assert losses[0] < 1e-20 and losses[1] > 1e-4 and losses[2] > 1e-4
+    result = run_inverse(
+        setup,
+        str(record),
+        {"load": 1.1, "beta": 1.0},
+        steps=1,
+        gauss_newton_steps=0,
+        covariance=False,
+    )
+    assert losses[1] == pytest.approx(result["loss"][0], rel=1e-9)
+    factors = {"load": 1.0, "beta": 1.0, "bond_energy": 1.0}
+    table = observable_sensitivity(setup, str(record), factors)
+    assert set(table) == set(NAMES) | {"all"}
+    for name in factors:
+        total = np.sqrt(sum(table[k]["sensitivity"][name] ** 2 for k in NAMES))
+        assert table["all"]["sensitivity"][name] == pytest.approx(total, rel=1e-10)
+    # before bonds fail, C at a fixed stiffness only reaches the potential's curvature
+    probe = table["probe_u"]["sensitivity"]
+    assert probe["bond_energy"] < 0.1 * probe["beta"]

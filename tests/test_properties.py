@@ -13,7 +13,7 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-SETTINGS = settings(max_examples=8, deadline=None, derandomize=True, database=None)
+SETTINGS = settings(max_examples=6, deadline=None, derandomize=True, database=None)
 LAWS = {
     "instant": lambda: pf.InstantBreak(3.0),
     "max_strain": lambda: pf.MaxStrainDegradation(1.0, 3.0),

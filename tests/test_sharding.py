@@ -13,6 +13,7 @@ import pytest
 
 CHILD = r"""
 import json, sys
+plan = json.loads(sys.argv[1])
 import jax
 jax.config.update("jax_enable_x64", True)
 import numpy as np
@@ -20,13 +21,13 @@ import pdfrac_jax as pf
 from pdfrac_jax.scene import load_scene
 
 out = {"devices": jax.device_count()}
-for precision in ("float64", "float32"):
+for precision, counts in plan["grid"]:
     d = load_scene("small").to_dict()
     d["precision"] = precision
     d["time"]["end"] = 60e-6  # past the ramp: bonds break
     setup = pf.Scene.from_dict(d).build()
     ref = pf.solve(setup)
-    for n in (2, 4):
+    for n in counts:
         sol = pf.solve(setup, devices=n)
         same = {f: bool(np.array_equal(np.asarray(getattr(sol.state, f)),
                                        np.asarray(getattr(ref.state, f))))
@@ -42,7 +43,7 @@ for precision in ("float64", "float32"):
                                             broken=int((~np.asarray(ref.state.intact)).sum()))
 held = pf.Scene.from_toml("held_plate.toml").build()  # motions, traction, no-fail
 ref = pf.solve(held)
-for n in (2, 4):
+for n in plan["held"]:
     sol = pf.solve(held, devices=n)
     out[f"held {n}"] = dict(
         same={f: bool(np.array_equal(np.asarray(getattr(sol.state, f)),
@@ -60,7 +61,7 @@ except pf.SceneError as exc:
     out["split 3"] = str(exc)
 sweep = pf.Sweep.from_scene(load_scene("small"), {"load.0.force.1": [0.5e9, 0.55e9, 0.6e9]})
 one = pf.solve_sweep(sweep)
-for n in (2, 4):
+for n in plan["sweep"]:
     sol = pf.solve_sweep(sweep, devices=n)
     out[f"sweep {n}"] = dict(
         u=bool(np.array_equal(sol.fields["u"], one.fields["u"])),
@@ -72,11 +73,16 @@ print("RESULT " + json.dumps(out))
 """
 
 
-@pytest.fixture(scope="module")
-def result():
+# The default suite splits float64 runs (float32 at 2 devices is the command-line test
+# below), the held plate at 4 and a sweep at 2; the rest runs under `pytest -m slow`.
+QUICK = {"grid": [["float64", [2, 4]]], "held": [4], "sweep": [2]}
+FULL = {"grid": [["float64", [2, 4]], ["float32", [2, 4]]], "held": [2, 4], "sweep": [2, 4]}
+
+
+def _run_child(plan):
     env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4")
     out = subprocess.run(
-        [sys.executable, "-c", CHILD],
+        [sys.executable, "-c", CHILD, json.dumps(plan)],
         capture_output=True,
         text=True,
         timeout=600,
@@ -88,9 +94,30 @@ def result():
     return json.loads(line[len("RESULT ") :])
 
 
-@pytest.mark.parametrize("n", [2, 4])
-@pytest.mark.parametrize("precision", ["float64", "float32"])
-def test_grid_split_along_x_is_bit_identical(result, precision, n):
+@pytest.fixture(scope="module")
+def result():
+    return _run_child(QUICK)
+
+
+@pytest.fixture(scope="module")
+def full_result():
+    return _run_child(FULL)
+
+
+def _slow_unless(quick):
+    return () if quick else (pytest.mark.slow,)
+
+
+@pytest.mark.parametrize(
+    "precision, n",
+    [
+        pytest.param(p, n, marks=_slow_unless(p == "float64"))
+        for p in ("float64", "float32")
+        for n in (2, 4)
+    ],
+)
+def test_grid_split_along_x_is_bit_identical(request, precision, n):
+    result = request.getfixturevalue("result" if precision == "float64" else "full_result")
     assert result["devices"] == 4
     r = result[f"grid {precision} {n}"]
     assert r["broken"] > 100  # the run fractures: the bond state crosses the slabs too
@@ -102,9 +129,9 @@ def test_grid_split_along_x_is_bit_identical(result, precision, n):
     assert r["derived_rel"] < (1e-12 if precision == "float64" else 1e-6)
 
 
-@pytest.mark.parametrize("n", [2, 4])
-def test_held_pushed_plate_split_along_x_is_bit_identical(result, n):
-    r = result[f"held {n}"]
+@pytest.mark.parametrize("n", [pytest.param(n, marks=_slow_unless(n == 4)) for n in (2, 4)])
+def test_held_pushed_plate_split_along_x_is_bit_identical(request, n):
+    r = request.getfixturevalue("result" if n == 4 else "full_result")[f"held {n}"]
     assert r["broken"] > 0 and all(r["same"].values()), r
     assert r["reactions"] < 2e-6  # sums over the held nodes: the order of summation
 
@@ -113,9 +140,9 @@ def test_a_grid_that_does_not_split_evenly_is_refused(result):
     assert "do not split into 3 equal slabs" in result["split 3"]
 
 
-@pytest.mark.parametrize("n", [2, 4])
-def test_sweep_members_split_over_devices(result, n):
-    r = result[f"sweep {n}"]
+@pytest.mark.parametrize("n", [pytest.param(n, marks=_slow_unless(n == 2)) for n in (2, 4)])
+def test_sweep_members_split_over_devices(request, n):
+    r = request.getfixturevalue("result" if n == 2 else "full_result")[f"sweep {n}"]
     assert r["u"] and r["status"] == ["completed"] * 3
     assert r["energy"] < 1e-5
     # Batches are a multiple of the device count (a short batch is padded).

@@ -59,6 +59,11 @@ class AbstractDegradation(eqx.Module):
 
     #: Why the law's update cannot be undone (None: it can; `previous_history`).
     irreversible: ClassVar[str | None] = None
+    #: Forward mode gathers each bond's force tangent once (`bond_divergence`): worth
+    #: it where gamma has a tangent and reverse mode has its own adjoint (the
+    #: time-integrated law); the max-strain law's only reverse mode, the checkpointed one,
+    #: lost 15-60% with it (measured), so it stays off there.
+    tangent_once: ClassVar[bool] = False
 
     def gamma(self, intact: Bool[Array, "..."], history, r_c) -> Float[Array, "..."]:
         """Degradation factor; the default is 1 for intact and 0 for broken bonds."""

@@ -82,8 +82,9 @@ def parse_vary(option: str) -> tuple[str, list]:
     return key.strip(), parse_values(values)
 
 
-def set_key(data: dict, key: str, value) -> dict:
-    """A copy of a scene's TOML table with the dotted key (lists indexed by number) set."""
+def set_key(data: dict, key: str, value, option: str = "--vary") -> dict:
+    """A copy of a scene's TOML table with the dotted key (lists indexed by number) set;
+    `option` names where the key came from in messages."""
     from ..scene._schema import _suggest
 
     data = _copy(data)
@@ -95,7 +96,7 @@ def set_key(data: dict, key: str, value) -> dict:
         if isinstance(node, list):
             if not part.lstrip("-").isdigit() or not -len(node) <= int(part) < len(node):
                 raise SceneError(
-                    f"--vary {key}: {where} is a list of {len(node)}; index it with 0 to "
+                    f"{option} {key}: {where} is a list of {len(node)}; index it with 0 to "
                     f"{len(node) - 1} (e.g. {where}.0)."
                 )
             index = int(part)
@@ -107,11 +108,11 @@ def set_key(data: dict, key: str, value) -> dict:
             if last:
                 node[part] = value  # the scene's own check names an unknown key
             elif part not in node:
-                raise SceneError(f"--vary {key}: {where} has no {part!r}.{_suggest(part, node)}")
+                raise SceneError(f"{option} {key}: {where} has no {part!r}.{_suggest(part, node)}")
             else:
                 node = node[part]
         else:
-            raise SceneError(f"--vary {key}: {where} is a value ({node!r}), not a table or list.")
+            raise SceneError(f"{option} {key}: {where} is a value ({node!r}), not a table or list.")
     return data
 
 

@@ -8,9 +8,11 @@
 - measured in a simulation: `measured_wave_speed`;
 - the fit to the lattice (optax): `calibrate_lattice`, and jobs `CalibrationTarget`,
   `run_calibration` (what `pdfrac calibrate TARGET.toml` runs);
-- inverse calibration through the dynamics: `write_record`, `read_record`,
+- inverse calibration through the dynamics: `write_record`, `read_record` (a `Record`),
   `with_factors`, `run_inverse`, and job files with an [inverse] table (`run_inverse_job`,
-  also `pdfrac calibrate JOB.toml`).
+  also `pdfrac calibrate JOB.toml`); multi-start, the Gauss-Newton covariance
+  `gauss_newton`, and what a record identifies: `loss_landscape`,
+  `observable_sensitivity`.
 """
 
 from .._closed_form import BOND_BASED_POISSON as BOND_BASED_POISSON
@@ -28,11 +30,11 @@ from ._fit import CalibrationTarget as CalibrationTarget
 from ._fit import FitSpec as FitSpec
 from ._fit import calibrate_lattice as calibrate_lattice
 from ._fit import run_calibration as run_calibration
-from ._inverse import gauss_newton as gauss_newton
-from ._inverse import read_record as read_record
+from ._gauss_newton import gauss_newton as gauss_newton
+from ._identifiability import loss_landscape as loss_landscape
+from ._identifiability import observable_sensitivity as observable_sensitivity
 from ._inverse import run_inverse as run_inverse
 from ._inverse import with_factors as with_factors
-from ._inverse import write_record as write_record
 from ._inverse_job import InverseJob as InverseJob
 from ._inverse_job import run_inverse_job as run_inverse_job
 from ._lattice_properties import bond_break_energy as bond_break_energy
@@ -46,4 +48,7 @@ from ._lattice_properties import moduli_from_tensor as moduli_from_tensor
 from ._lattice_properties import patch_lattice as patch_lattice
 from ._lattice_properties import strength_factor as strength_factor
 from ._lattice_properties import uniaxial_strength as uniaxial_strength
+from ._record import Record as Record
+from ._record import read_record as read_record
+from ._record import write_record as write_record
 from ._wave_speed import measured_wave_speed as measured_wave_speed

@@ -1,10 +1,6 @@
 """Inverse calibration: fit a scene's bond energy C, its beta and its load amplitude to an
-observed record (HDF5) by gradients through the dynamics (`observe`) and optax.
-
-A record holds `/observations/<name>` [n_obs, ...] for some of the observables below,
-with attributes `every` and `n_steps` (steps between observations, steps run) and the
-probe points `/observations/probe_points` [n, 2] (m). `write_record` makes one from a
-scene (a synthetic record, optionally with noise); `run_inverse` fits a job.
+observed record (HDF5, see `_record`) by gradients through the dynamics (`observe`) and
+optax.
 
 Parameters are factors on the scene's values, fitted as logarithms: "bond_energy"
 scales C at a fixed stiffness g''(0) = 2 C beta (so it scales Gc and r_c^2), "beta"
@@ -15,7 +11,6 @@ import functools
 import time
 
 import equinox as eqx
-import h5py
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -23,10 +18,11 @@ import optax
 
 from .._adjoint import ReversibleAdjoint
 from .._errors import SceneError
-from .._observe import CrackExtent, DamageIntegral, Energy, Probe, observe
+from .._observe import observe
+from ._gauss_newton import gauss_newton, levenberg_marquardt
+from ._record import observables_for, observation_steps, read_record
 
 PARAMETERS = ("bond_energy", "beta", "load")
-OBSERVABLES = ("probe_u", "kinetic", "elastic", "damage_integral", "crack_extent")
 
 
 def with_factors(setup, factors: dict):
@@ -48,61 +44,6 @@ def with_factors(setup, factors: dict):
     return eqx.tree_at(lambda s: s.simulation, setup, sim)
 
 
-def _observables(names, lattice, probe_points):
-    table = {
-        "probe_u": lambda: Probe.at(lattice, probe_points, "u"),
-        "kinetic": lambda: Energy("kinetic"),
-        "elastic": lambda: Energy("elastic"),
-        "damage_integral": DamageIntegral,
-        "crack_extent": CrackExtent,
-    }
-    for name in names:
-        if name not in table:
-            raise SceneError(f"inverse.observables: {name!r} is not one of {OBSERVABLES}.")
-    return {name: table[name]() for name in names}
-
-
-def write_record(path, setup, names, *, every, n_steps, probe_points, noise=0.0, seed=0):
-    """A record of `setup`'s observables `names`, with Gaussian noise of relative size
-    `noise` (times each series' RMS); returns the noise-free observations."""
-    obs = observe(
-        setup,
-        _observables(names, setup.simulation.lattice, probe_points),
-        every=every,
-        n_steps=n_steps,
-    )
-    rng = np.random.default_rng(seed)
-    with h5py.File(path, "w") as f:
-        group = f.create_group("observations")
-        group.attrs["every"] = every
-        group.attrs["n_steps"] = n_steps
-        group.create_dataset("probe_points", data=np.asarray(probe_points, dtype=np.float64))
-        for name, value in obs.items():
-            value = np.asarray(value, dtype=np.float64)
-            rms = np.sqrt(np.mean(value**2))
-            group.create_dataset(name, data=value + noise * rms * rng.standard_normal(value.shape))
-    return obs
-
-
-def read_record(path):
-    """(observations {name: array}, every, n_steps, probe points) of a record."""
-    try:
-        with h5py.File(path, "r") as f:
-            group = f["observations"]
-            names = [k for k in group if k != "probe_points"]
-            data = {k: group[k][()] for k in names}
-            return (
-                data,
-                int(group.attrs["every"]),
-                int(group.attrs["n_steps"]),
-                group["probe_points"][()],
-            )
-    except (OSError, KeyError) as exc:
-        raise SceneError(
-            f"record {path!r} cannot be read as an observation record: {exc}"
-        ) from None
-
-
 def _adjoint_for(setup):
     """The reversible adjoint (about 2.5 forward runs a gradient, flat memory) where the
     scene's law allows it, else observe's default."""
@@ -110,66 +51,70 @@ def _adjoint_for(setup):
     return ReversibleAdjoint() if law.irreversible is None else None
 
 
-def _prediction(log_factors, setup, observables, every, n_steps, adjoint=None):
-    factors = {k: jnp.exp(v) for k, v in log_factors.items()}
-    run = with_factors(setup, factors)
-    return observe(run, observables, every=every, n_steps=n_steps, adjoint=adjoint)
+class Misfit(eqx.Module):
+    """What a fit compares: the observables, the record's target series and their mean
+    squares, and the steps that observe the record's times."""
+
+    observables: dict
+    target: dict
+    scale: dict
+    every: int = eqx.field(static=True)
+    n_steps: int = eqx.field(static=True)
+
+    def residuals(self, log_factors, setup, adjoint=None):
+        """The misfits, weighted so that their sum of squares is the loss: each series
+        over the square root of its length times its mean square."""
+        dtype = setup.state.u.dtype  # the optimizer's factors may be wider than the run
+        run = with_factors(
+            setup, {k: jnp.exp(jnp.asarray(v, dtype)) for k, v in log_factors.items()}
+        )
+        pred = observe(
+            run, self.observables, every=self.every, n_steps=self.n_steps, adjoint=adjoint
+        )
+        return jnp.concatenate(
+            [
+                jnp.ravel(pred[k] - self.target[k]) / jnp.sqrt(self.target[k].size * self.scale[k])
+                for k in self.target
+            ]
+        )
+
+    def loss(self, log_factors, setup, adjoint=None):
+        return jnp.sum(self.residuals(log_factors, setup, adjoint) ** 2)
 
 
-def _residuals(log_factors, setup, observables, target, scale, every, n_steps, adjoint=None):
-    """The misfits, weighted so that their sum of squares is the loss: each series over
-    the square root of its length times its mean square."""
-    pred = _prediction(log_factors, setup, observables, every, n_steps, adjoint)
-    return jnp.concatenate(
-        [jnp.ravel(pred[k] - target[k]) / jnp.sqrt(target[k].size * scale[k]) for k in target]
+def misfit_for(setup, record: str) -> Misfit:
+    """The Misfit of `setup` against the record file `record`."""
+    rec = read_record(record)
+    every, n_steps = observation_steps(rec, float(setup.simulation.dt))
+    dtype = setup.state.u.dtype
+    target = {k: jnp.asarray(v, dtype) for k, v in rec.observations.items()}
+    return Misfit(
+        observables_for(list(target), setup.simulation.lattice, rec.probe_points),
+        target,
+        {k: jnp.mean(v**2) for k, v in target.items()},
+        every,
+        n_steps,
     )
-
-
-def _loss_value(log_factors, setup, observables, target, scale, every, n_steps, adjoint=None):
-    residuals = _residuals(log_factors, setup, observables, target, scale, every, n_steps, adjoint)
-    return jnp.sum(residuals**2)
 
 
 @eqx.filter_jit
-def _jacobian(theta, setup, observables, target, scale, every, n_steps):
-    """(residuals, d residuals / d log-factors) by forward mode (one jvp per parameter)."""
+def _jacobian(vector, names, setup, misfit):
+    """(residuals, d residuals / d log-factors [N, p]) by forward mode (a jvp a parameter)."""
 
-    def residuals(th):
-        return _residuals(th, setup, observables, target, scale, every, n_steps)
+    def residuals(v):
+        return misfit.residuals(dict(zip(names, v, strict=True)), setup)
 
-    return residuals(theta), jax.jacfwd(residuals)(theta)
+    return residuals(vector), jax.jacfwd(residuals)(vector)
 
 
-def gauss_newton(residuals, jacobian, names):
-    """The Gauss-Newton approximation at an optimum, from the weighted residuals r [N] and
-    their Jacobian J [N, p] with respect to the log-factors.
+@eqx.filter_jit
+def _residuals_at(vector, names, setup, misfit):
+    return misfit.residuals(dict(zip(names, vector, strict=True)), setup)
 
-    Returns:
-        A dict: sigma2 = |r|^2 / (N - p) (the misfit's variance in the loss's units),
-        covariance of the log-factors sigma2 (J^T J)^-1 [p, p], std of the factors
-        (exp(theta) times that of theta: relative errors), correlation [p, p], the
-        eigenvalues of J^T J (ascending) and their eigenvectors (columns: the weakest
-        direction first, the valley along which a fit is least determined) and their
-        condition number.
-    """
-    r, J = np.asarray(residuals, np.float64), np.asarray(jacobian, np.float64)
-    n, p = J.shape
-    normal = J.T @ J
-    sigma2 = float(r @ r) / max(n - p, 1)
-    covariance = sigma2 * np.linalg.pinv(normal)
-    std = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
-    correlation = covariance / np.maximum(np.outer(std, std), np.finfo(float).tiny)
-    eigenvalues, eigenvectors = np.linalg.eigh(normal)
-    return dict(
-        names=list(names),
-        sigma2=sigma2,
-        covariance=covariance,
-        std=std,
-        correlation=correlation,
-        eigenvalues=eigenvalues,
-        eigenvectors=eigenvectors,
-        condition=float(eigenvalues[-1] / eigenvalues[0]) if eigenvalues[0] > 0 else np.inf,
-    )
+
+@eqx.filter_jit
+def _loss_at(log_factors, setup, misfit):
+    return misfit.loss(log_factors, setup)
 
 
 @functools.lru_cache
@@ -178,22 +123,52 @@ def _optimizer(learning_rate):
 
 
 @eqx.filter_jit
-def _fit_step(
-    theta, opt_state, optimizer, setup, observables, target, scale, every, n_steps, adjoint
-):
+def _fit_step(theta, opt_state, optimizer, setup, misfit, adjoint):
     """One optimizer step, compiled once for every fit of the same Setup structure: the
     L-BFGS line search traces the loss inside its loop, so an uncompiled update compiled
     the whole run anew at every iteration (20 s each, and the JIT ran out of code memory
-    after ~45 iterations)."""
+    after ~45 iterations). L-BFGS takes the value and gradient its line search left in
+    its state (one gradient an iteration instead of two)."""
 
-    def loss(th):
-        return _loss_value(th, setup, observables, target, scale, every, n_steps, adjoint)
+    def loss(th):  # in the factors' dtype (L-BFGS's state), whatever the run's
+        return misfit.loss(th, setup, adjoint).astype(jnp.result_type(float))
 
-    value, grad = jax.value_and_grad(loss)(theta)
+    if _stores_gradient(opt_state):
+        value, grad = optax.value_and_grad_from_state(loss)(theta, state=opt_state)
+    else:
+        value, grad = jax.value_and_grad(loss)(theta)
     updates, opt_state = optimizer.update(
         grad, opt_state, theta, value=value, grad=grad, value_fn=loss
     )
     return optax.apply_updates(theta, updates), opt_state, value
+
+
+def _stores_gradient(opt_state) -> bool:
+    return optax.tree.get(opt_state, "grad", default=None) is not None
+
+
+def _iterate(theta, opt_state, optimizer, setup, misfit, adjoint, steps, history, out, first):
+    for i in range(first, first + steps):
+        shown = ", ".join(f"{k} {float(jnp.exp(v)):.5f}" for k, v in theta.items())
+        # optax's L-BFGS mixes int32 and int64 counters in 64-bit mode, which strict
+        # dtype promotion (the tests' setting) refuses.
+        try:
+            with jax.numpy_dtype_promotion("standard"):
+                theta, opt_state, value = _fit_step(
+                    theta, opt_state, optimizer, setup, misfit, adjoint
+                )
+        except eqx.EquinoxRuntimeError as exc:
+            # a line-search trial far from the record (displacements past the reversible
+            # adjoint's range): this start stops where it was, the others go on
+            if out is not None:
+                why = [line for line in str(exc).splitlines() if "pdfrac_jax" in line]
+                out(f"  iteration {i:3d} stopped: {(why or [str(exc)])[0][:160]}")
+            history.append(np.inf)
+            return theta, opt_state
+        history.append(float(value))
+        if out is not None and (i % 5 == 0 or i == first + steps - 1):
+            out(f"  iteration {i:3d}: loss {float(value):.3e}; factors {shown}")
+    return theta, opt_state
 
 
 def run_inverse(
@@ -205,91 +180,81 @@ def run_inverse(
     learning_rate=None,
     gauss_newton_steps=4,
     covariance: bool = True,
+    starts=(),
+    start_steps=10,
     out=None,
 ):
     """Fit `parameters` ({name: start factor}) of `setup` to `record` on the log-factors
     by optax's L-BFGS with a zoom line search (or Adam with `learning_rate`), then
     `gauss_newton_steps` Levenberg-Marquardt steps (J by forward mode); the loss is the
     sum over observables of the mean squared misfit over the record's mean square.
-    Gradients through the reversible adjoint where the law allows it.
+    Gradients through the reversible adjoint where the law allows it. With `starts`
+    (more start factor dicts, same names), a multi-start: `start_steps` iterations from
+    each start (`parameters` first), then the lowest loss goes on to `steps` in all.
 
     Returns:
-        A dict: factors, loss history, iterations, wall_s, and gauss_newton (see
-        `gauss_newton`: the covariance at the optimum, its spread and its valley; None
-        with covariance=False and no Gauss-Newton steps).
+        A dict: factors, loss history (of the start kept), iterations, wall_s,
+        start_losses (each start's loss after its first iterations; one entry without
+        `starts`), start_index (the start kept), and gauss_newton (see `gauss_newton`:
+        the covariance at the optimum, its spread and its valley; None with
+        covariance=False and no Gauss-Newton steps).
 
     Adam (lr 0.04, 80 iterations) stalled in the valley where load and stiffness trade
     off (loss 3e-3, factors 9-38% off); L-BFGS follows it, and stopped ten times above
-    the noise floor from one noise seed in three: the Gauss-Newton steps finish it."""
-    for name in parameters:
-        if name not in PARAMETERS:
-            raise SceneError(f"inverse.parameters: {name!r} is not one of {PARAMETERS}.")
-    observed, every, n_steps, points = read_record(record)
-    observables = _observables(list(observed), setup.simulation.lattice, points)
-    dtype = setup.state.u.dtype
-    target = {k: jnp.asarray(v, dtype) for k, v in observed.items()}
-    scale = {k: jnp.mean(v**2) for k, v in target.items()}
-
-    theta = {k: jnp.log(jnp.asarray(v, dtype)) for k, v in parameters.items()}
+    the noise floor from one noise seed in three, in a second minimum."""
+    for start in (parameters, *starts):
+        for name in start:
+            if name not in PARAMETERS:
+                raise SceneError(f"inverse.parameters: {name!r} is not one of {PARAMETERS}.")
+        if sorted(start) != sorted(parameters):
+            raise SceneError(
+                f"inverse.starts: {sorted(start)} must name the same parameters as the "
+                f"start, {sorted(parameters)}."
+            )
+    misfit = misfit_for(setup, record)
+    dtype = jnp.result_type(float)  # L-BFGS in float64 where JAX has it, for any run
     adjoint = _adjoint_for(setup)
     optimizer = _optimizer(learning_rate)
-    opt_state = optimizer.init(theta)
-    history, start = [], time.perf_counter()
-    for i in range(steps):
-        shown = ", ".join(f"{k} {float(jnp.exp(v)):.5f}" for k, v in theta.items())
-        # optax's L-BFGS mixes int32 and int64 counters in 64-bit mode, which strict
-        # dtype promotion (the tests' setting) refuses.
-        with jax.numpy_dtype_promotion("standard"):
-            theta, opt_state, value = _fit_step(
-                theta,
-                opt_state,
-                optimizer,
-                setup,
-                observables,
-                target,
-                scale,
-                every,
-                n_steps,
-                adjoint,
-            )
-        history.append(float(value))
-        if out is not None and (i % 5 == 0 or i == steps - 1):
-            out(f"  iteration {i:3d}: loss {float(value):.3e}; factors {shown}")
+    wall = time.perf_counter()
+    probe = min(start_steps, steps) if starts else steps
+    tried = []
+    for number, start in enumerate((parameters, *starts)):
+        if starts and out is not None:
+            out(f"  start {number}: {dict(start)}")
+        theta = {k: jnp.log(jnp.asarray(v, dtype)) for k, v in start.items()}
+        history = []
+        opt_state = optimizer.init(theta)
+        theta, opt_state = _iterate(
+            theta, opt_state, optimizer, setup, misfit, adjoint, probe, history, out, 0
+        )
+        if starts:
+            loss = float(_loss_at(theta, setup, misfit)) if np.isfinite(history[-1]) else np.inf
+        else:
+            loss = (history or [np.nan])[-1]
+        tried.append((loss, theta, opt_state, history))
+    start_losses = [t[0] for t in tried]
+    kept = int(np.argmin(start_losses))
+    _, theta, opt_state, history = tried[kept]
+    theta, opt_state = _iterate(
+        theta, opt_state, optimizer, setup, misfit, adjoint, steps - probe, history, out, probe
+    )
     names = sorted(theta)
     vector = jnp.stack([theta[k] for k in names])
-    if not (covariance or gauss_newton_steps):
-        return dict(
-            factors={k: float(jnp.exp(theta[k])) for k in names},
-            loss=history,
-            iterations=steps,
-            wall_s=time.perf_counter() - start,
-            gauss_newton=None,
+    result = dict(iterations=steps, start_losses=start_losses, start_index=kept, gauss_newton=None)
+    if covariance or gauss_newton_steps:
+        vector, residuals, jac, losses = levenberg_marquardt(
+            vector,
+            lambda v: _jacobian(v, tuple(names), setup, misfit),
+            lambda v: _residuals_at(v, tuple(names), setup, misfit),
+            gauss_newton_steps,
+            out,
         )
-
-    def jacobian_at(v):
-        return _jacobian(
-            dict(zip(names, v, strict=True)), setup, observables, target, scale, every, n_steps
-        )
-
-    residuals, jac = jacobian_at(vector)
-    jac = jnp.stack([jac[k] for k in names], axis=-1)
-    damping = 1e-3
-    for _ in range(gauss_newton_steps):  # Levenberg-Marquardt on the log-factors
-        normal = jac.T @ jac
-        step = jnp.linalg.solve(normal + damping * jnp.diag(jnp.diag(normal)), jac.T @ residuals)
-        trial_residuals, trial_jac = jacobian_at(vector - step)
-        if float(jnp.sum(trial_residuals**2)) < float(jnp.sum(residuals**2)):
-            vector, residuals, damping = vector - step, trial_residuals, damping / 10
-            jac = jnp.stack([trial_jac[k] for k in names], axis=-1)
-            history.append(float(jnp.sum(residuals**2)))
-        else:
-            damping *= 10
-    if out is not None and gauss_newton_steps:
-        out(f"  after {gauss_newton_steps} Gauss-Newton steps: loss {history[-1]:.3e}")
-    return dict(
+        history.extend(losses if not history else losses[1:])
+        if out is not None and gauss_newton_steps:
+            out(f"  after {gauss_newton_steps} Gauss-Newton steps: loss {history[-1]:.3e}")
+        result["gauss_newton"] = gauss_newton(residuals, jac, names) | {"factors": jnp.exp(vector)}
+    return result | dict(
         factors={k: float(jnp.exp(v)) for k, v in zip(names, vector, strict=True)},
         loss=history,
-        iterations=steps,
-        wall_s=time.perf_counter() - start,
-        gauss_newton=gauss_newton(residuals, jac, names) | {"factors": np.exp(vector)},
+        wall_s=time.perf_counter() - wall,
     )

@@ -10,16 +10,21 @@ import numpy as np
 from ..scene import Spec
 from ..scene._schema import check_choice
 from ..scene._specs import require
-from ._inverse import OBSERVABLES, PARAMETERS, run_inverse, write_record
+from ._inverse import PARAMETERS, run_inverse
+from ._record import OBSERVABLES, write_record
 
 
 class SyntheticSpec(Spec):
-    """Make the record from the job's scene first (its own parameters are the truth)."""
+    """Make the record from the job's scene first (its own parameters are the truth), or
+    from that scene with `overrides` (dotted keys: a record the fitting model did not
+    make, e.g. preset = "accurate" or "model.degradation" = "instant_break"). `every`
+    and `n_steps` count the fitting scene's steps."""
 
     section = "inverse.synthetic"
     observables: tuple[str, ...]
     every: int
     n_steps: int
+    overrides: Any = None  # {dotted scene key: value} for the record's scene
     probe_points: tuple[tuple[float, ...], ...] = ()
     noise: float = 0.0
     seeds: tuple[int, ...] = (0,)
@@ -47,16 +52,46 @@ class InverseSpec(Spec):
     steps: int = 30
     learning_rate: float | None = None  # None: L-BFGS; a number: Adam with it
     gauss_newton_steps: int = 4  # Levenberg-Marquardt steps after the gradient fit
+    starts: Any = ()  # more start tables: a multi-start, `start_steps` iterations each
+    start_steps: int = 10
+    overrides: Any = None  # {dotted scene key: value} for the fitting scene
     synthetic: SyntheticSpec | None = None
 
     def validate(self):
-        for name, value in self.start.items():
-            check_choice("inverse.start", name, PARAMETERS)
+        require(
+            isinstance(self.starts, list | tuple) and all(isinstance(t, dict) for t in self.starts),
+            f"inverse.starts = {self.starts!r} must be a list of tables like inverse.start.",
+        )
+        for key, table in [("inverse.start", self.start)] + [
+            (f"inverse.starts[{i}]", t) for i, t in enumerate(self.starts)
+        ]:
+            for name, value in table.items():
+                check_choice(key, name, PARAMETERS)
+                require(
+                    isinstance(value, int | float) and not isinstance(value, bool) and value > 0,
+                    f"{key}.{name} = {value!r} must be a positive factor.",
+                )
             require(
-                isinstance(value, int | float) and not isinstance(value, bool) and value > 0,
-                f"inverse.start.{name} = {value!r} must be a positive factor.",
+                sorted(table) == sorted(self.start),
+                f"{key} names {sorted(table)}; every start names {sorted(self.start)}.",
             )
-        require(self.steps >= 1, f"inverse.steps = {self.steps!r} must be >= 1.")
+        require(
+            self.steps >= 1 or (self.steps == 0 and self.gauss_newton_steps >= 1),
+            f"inverse.steps = {self.steps!r} must be >= 1 (or 0 with gauss_newton_steps >= 1: "
+            "a Levenberg-Marquardt fit alone).",
+        )
+        require(
+            not self.starts or 1 <= self.start_steps <= self.steps,
+            f"inverse.start_steps = {self.start_steps!r} must lie in [1, steps = {self.steps}].",
+        )
+        for key, table in (("inverse.overrides", self.overrides),) + (
+            (("inverse.synthetic.overrides", self.synthetic.overrides),) if self.synthetic else ()
+        ):
+            require(
+                table is None or isinstance(table, dict),
+                f"{key} = {table!r} must be a table of dotted scene keys, e.g. "
+                '{ "model.degradation" = "instant_break" }.',
+            )
 
 
 class InverseJob(Spec):
@@ -64,6 +99,16 @@ class InverseJob(Spec):
     what = "the inverse job"
     inverse: InverseSpec
     title: str = ""
+
+
+def with_overrides(scene, overrides, option: str):
+    """The scene with the dotted keys of `overrides` set (checked as a scene is)."""
+    from .._sweep._vary import set_key
+
+    data = scene.to_dict()
+    for key, value in (overrides or {}).items():
+        data = set_key(data, key, value, option=option)
+    return type(scene).from_dict(data)
 
 
 def run_inverse_job(path: str, out=print) -> str:
@@ -79,10 +124,18 @@ def run_inverse_job(path: str, out=print) -> str:
         return name if os.path.isabs(name) else os.path.join(here, name)
 
     scene_ref = spec.scene if not spec.scene.endswith(".toml") else local(spec.scene)
-    setup = load_scene(scene_ref).build()
+    scene = with_overrides(load_scene(scene_ref), spec.overrides, "inverse.overrides")
+    setup = scene.build()
     lines = [
         f"inverse job: {job.title or path}",
-        f"scene: {spec.scene}; start factors {dict(spec.start)}",
+        f"scene: {spec.scene}"
+        + (f" with {dict(spec.overrides)}" if spec.overrides else "")
+        + f"; start factors {dict(spec.start)}"
+        + (
+            f" and {len(spec.starts)} more starts ({spec.start_steps} iterations each)"
+            if spec.starts
+            else ""
+        ),
     ]
     syn = spec.synthetic
     runs = []
@@ -91,17 +144,7 @@ def run_inverse_job(path: str, out=print) -> str:
         if syn:
             if len(syn.seeds) > 1:
                 record = record.replace(".h5", f"_seed{seed}.h5")
-            write_record(
-                record,
-                setup,
-                syn.observables,
-                every=syn.every,
-                n_steps=syn.n_steps,
-                probe_points=syn.probe_points,
-                noise=syn.noise,
-                seed=seed,
-            )
-            out(f"record {record} (synthetic, noise {syn.noise:g}, seed {seed})")
+            lines.extend(_write_synthetic(record, scene, setup, syn, seed, out))
         result = run_inverse(
             setup,
             record,
@@ -109,17 +152,26 @@ def run_inverse_job(path: str, out=print) -> str:
             steps=spec.steps,
             learning_rate=spec.learning_rate,
             gauss_newton_steps=spec.gauss_newton_steps,
+            starts=[dict(t) for t in spec.starts],
+            start_steps=spec.start_steps,
             out=out,
         )
         runs.append(result)
         errors = ", ".join(
             f"{k} {v:.5f} ({100 * (v - 1):+.3f}%)" for k, v in result["factors"].items()
         )
+        truth = "truth 1 for a record made by the fitting scene"
         lines.append(
-            f"record {os.path.basename(record)}: {result['iterations']} iterations in "
+            f"record {os.path.basename(record)}: {result['iterations']} L-BFGS iterations and "
+            f"{spec.gauss_newton_steps} Levenberg-Marquardt steps in "
             f"{result['wall_s']:.1f} s; loss {result['loss'][0]:.3e} -> {result['loss'][-1]:.3e}; "
-            f"recovered factors (truth 1 for a synthetic record): {errors}"
+            f"recovered factors ({truth}): {errors}"
         )
+        if spec.starts:
+            lines.append(
+                f"  loss after {spec.start_steps} iterations from each start: "
+                + ", ".join(f"{v:.3e}" for v in result["start_losses"])
+            )
         lines.extend(gauss_newton_lines(result["gauss_newton"]))
     if len(runs) > 1:
         for name in spec.start:
@@ -140,6 +192,43 @@ def run_inverse_job(path: str, out=print) -> str:
     with open(os.path.splitext(path)[0] + "_report.txt", "w") as f:
         f.write(report + "\n")
     return report
+
+
+def _write_synthetic(record, scene, setup, syn, seed, out) -> list[str]:
+    """Write a synthetic record (from the fitting scene, or from it with the synthetic
+    overrides) at the fitting scene's observation times; the report's lines on it."""
+    lines = []
+    source = setup
+    every, n_steps = syn.every, syn.n_steps
+    if syn.overrides:
+        source = with_overrides(scene, syn.overrides, "inverse.synthetic.overrides").build()
+        ratio = float(setup.simulation.dt) / float(source.simulation.dt)
+        require(
+            abs(ratio - round(ratio)) < 1e-6 * ratio and round(ratio) >= 1,
+            f"inverse.synthetic.overrides: the record's dt = {float(source.simulation.dt):.6g} s "
+            f"must divide the fitting scene's dt = {float(setup.simulation.dt):.6g} s; set "
+            "time.dt in both.",
+        )
+        every, n_steps = every * round(ratio), n_steps * round(ratio)
+        shape = source.state.u.shape[1:]
+        lines.append(
+            f"record made with {dict(syn.overrides)}: grid {shape}, dt "
+            f"{float(source.simulation.dt):.6g} s, {n_steps} steps (the fit: grid "
+            f"{setup.state.u.shape[1:]}, dt {float(setup.simulation.dt):.6g} s, "
+            f"{syn.n_steps} steps)"
+        )
+    write_record(
+        record,
+        source,
+        syn.observables,
+        every=every,
+        n_steps=n_steps,
+        probe_points=syn.probe_points,
+        noise=syn.noise,
+        seed=seed,
+    )
+    out(f"record {record} (synthetic, noise {syn.noise:g}, seed {seed})")
+    return lines
 
 
 def gauss_newton_lines(gn) -> list[str]:
