@@ -71,6 +71,10 @@ def test_gauss_newton_covariance_of_a_linear_fit():
     expected = (r @ r / 47) * np.linalg.inv(A.T @ A)
     np.testing.assert_allclose(gn["covariance"], expected, rtol=1e-10)
     np.testing.assert_allclose(np.diag(gn["correlation"]), 1.0)
+    # the correlations need no misfit: a noise-free record's truth has the same ones
+    exact = gauss_newton(np.zeros(50), A, ["a", "b", "c"])
+    np.testing.assert_allclose(exact["correlation"], gn["correlation"], rtol=1e-10)
+    assert np.all(exact["std"] == 0)
     # a valley: two parameters that only enter through their sum
     valley = np.stack([A[:, 0], A[:, 0], A[:, 2]], axis=1)
     gn = gauss_newton(r, valley, ["load", "stiffness", "c"])

@@ -21,9 +21,12 @@ def gauss_newton(residuals, jacobian, names):
     n, p = J.shape
     normal = J.T @ J
     sigma2 = float(r @ r) / max(n - p, 1)
-    covariance = sigma2 * np.linalg.pinv(normal)
+    inverse = np.linalg.pinv(normal)
+    covariance = sigma2 * inverse
     std = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
-    correlation = covariance / np.maximum(np.outer(std, std), np.finfo(float).tiny)
+    # from (J^T J)^-1 itself: defined at a zero misfit too (a noise-free record's truth)
+    scale = np.sqrt(np.clip(np.diag(inverse), 0.0, None))
+    correlation = inverse / np.maximum(np.outer(scale, scale), np.finfo(float).tiny)
     eigenvalues, eigenvectors = np.linalg.eigh(normal)
     return dict(
         names=list(names),

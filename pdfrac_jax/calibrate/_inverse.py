@@ -161,7 +161,7 @@ def _iterate(theta, opt_state, optimizer, setup, misfit, adjoint, steps, history
             # a line-search trial far from the record (displacements past the reversible
             # adjoint's range): this start stops where it was, the others go on
             if out is not None:
-                why = [line for line in str(exc).splitlines() if "pdfrac_jax" in line]
+                why = [line for line in str(exc).splitlines() if "pdfrac_jax: " in line]
                 out(f"  iteration {i:3d} stopped: {(why or [str(exc)])[0][:160]}")
             history.append(np.inf)
             return theta, opt_state
