@@ -64,6 +64,7 @@ def test_lattice_fracture_energy_equals_breaking_the_bonds_of_a_line():
     )
 
 
+@pytest.mark.slow  # a convergence study over several horizons (~35 s)
 def test_discrete_properties_converge_to_the_continuum():
     model = glass_model()
     rows = {m: effective_properties(model, 2e-3, m * 2e-3) for m in (2, 3, 4, 6)}

@@ -192,7 +192,7 @@ def test_float32_plate_travelling_one_metre_keeps_its_strains():
         ("grid.horizon", 0.003),  # m = 1.5: 4 half offsets
         ("grid.horizon", 0.004),  # m = 2
         ("grid.horizon", 0.010),  # m = 5
-        ("grid.horizon", 0.016),  # m = 8: 96 half offsets
+        pytest.param("grid.horizon", 0.016, marks=pytest.mark.slow),  # m = 8: 96 half offsets
     ],
 )
 def test_materials_and_stencils_far_from_the_seeds(key, value):

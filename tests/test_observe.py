@@ -116,6 +116,8 @@ def test_jacfwd_and_vmap_through_observe():
         np.testing.assert_allclose(batched[i], probes(jnp.stack([s, rho])), rtol=1e-12)
 
 
+@pytest.mark.slow  # three compiles of reverse mode (~45 s); the flat memory of the
+# reversible adjoint is its counterpart in tests/test_reversible.py
 def test_reverse_mode_memory_grows_like_the_square_root_of_the_steps():
     setup = _setup({"degradation": "time_integrated", "failure_integral": 2e-9}, "float32")
 
