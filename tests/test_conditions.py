@@ -270,6 +270,7 @@ def test_sweep_over_a_condition_value_matches_single_runs():
         np.testing.assert_array_equal(sol.fields["u"][i], single.fields["u"])
 
 
+@pytest.mark.slow  # two reverse-mode compiles (~26 s); tests/test_reversible.py's grip test too
 def test_gradients_with_respect_to_grip_displacement_and_impact_speed():
     d = held()
     d.pop("traction")

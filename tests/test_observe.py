@@ -90,6 +90,7 @@ def test_instant_breaking_gradient_sees_no_breaking_event():
     assert abs(float(g) / float(fd) - 1) > 0.02
 
 
+@pytest.mark.slow  # forward mode and a vmapped gradient compiled (~34 s)
 def test_jacfwd_and_vmap_through_observe():
     setup = _setup({"degradation": "time_integrated", "failure_integral": 2e-9})
     probe = pf.Probe.at(setup.simulation.lattice, [[0.1, 0.09], [0.15, 0.02]])
