@@ -13,7 +13,7 @@ from .._driver import Setup
 from .._errors import SceneError
 from .._state import State
 from .._stepper import Simulation
-from ._vary import key_units, member_values, parse_vary, set_key
+from ._vary import key_units, member_values, parse_vary, set_key, set_keys
 
 
 def _host(x):
@@ -140,9 +140,7 @@ class Sweep:
         rows = member_values(vary, zipped=zipped)
         scenes = []
         for row in rows:
-            data = base
-            for key, value in row.items():
-                data = set_key(data, key, value)
+            data = set_keys(base, row)
             try:
                 scenes.append(Scene.from_dict(data))
             except SceneError as exc:

@@ -116,6 +116,13 @@ def set_key(data: dict, key: str, value, option: str = "--vary") -> dict:
     return data
 
 
+def set_keys(data: dict, values: dict, option: str = "--vary") -> dict:
+    """A copy of a scene's TOML table with every dotted key of `values` set (`set_key`)."""
+    for key, value in values.items():
+        data = set_key(data, key, value, option=option)
+    return data
+
+
 def _copy(data):
     if isinstance(data, dict):
         return {k: _copy(v) for k, v in data.items()}

@@ -8,7 +8,8 @@
 - measured in a simulation: `measured_wave_speed`;
 - the fit to the lattice (optax): `calibrate_lattice`, and jobs `CalibrationTarget`,
   `run_calibration` (what `pdfrac calibrate TARGET.toml` runs);
-- inverse calibration through the dynamics: `write_record`, `read_record` (a `Record`),
+- inverse calibration through the dynamics: `write_record`, `read_record` (a `Record`;
+  `observation_steps` at another dt),
   `with_factors`, `run_inverse`, and job files with an [inverse] table (`run_inverse_job`,
   also `pdfrac calibrate JOB.toml`); multi-start, the Gauss-Newton covariance
   `gauss_newton`, and what a record identifies: `loss_landscape`,
@@ -49,6 +50,7 @@ from ._lattice_properties import patch_lattice as patch_lattice
 from ._lattice_properties import strength_factor as strength_factor
 from ._lattice_properties import uniaxial_strength as uniaxial_strength
 from ._record import Record as Record
+from ._record import observation_steps as observation_steps
 from ._record import read_record as read_record
 from ._record import write_record as write_record
 from ._wave_speed import measured_wave_speed as measured_wave_speed

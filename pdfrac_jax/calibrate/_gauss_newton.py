@@ -62,15 +62,16 @@ def levenberg_marquardt(vector, jacobian_at, residuals_at, steps, out=None, long
     for _ in range(steps):
         normal = jac.T @ jac
         step = jnp.linalg.solve(normal + damping * jnp.diag(jnp.diag(normal)), jac.T @ residuals)
-        trial, trial_residuals = vector - step, residuals_at(vector - step)
-        if loss_of(trial_residuals) < loss_of(residuals):
+        trial = vector - step
+        trial_loss = loss_of(residuals_at(trial))
+        if trial_loss < accepted[-1]:
             scale = 1
             while scale < longest:
                 longer = vector - 2 * scale * step
-                longer_residuals = residuals_at(longer)
-                if not loss_of(longer_residuals) < loss_of(trial_residuals):
+                longer_loss = loss_of(residuals_at(longer))
+                if not longer_loss < trial_loss:
                     break
-                trial, trial_residuals, scale = longer, longer_residuals, 2 * scale
+                trial, trial_loss, scale = longer, longer_loss, 2 * scale
             vector, damping = trial, damping / 10
             residuals, jac = jacobian_at(vector)
             accepted.append(loss_of(residuals))

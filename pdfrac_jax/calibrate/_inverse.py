@@ -97,19 +97,21 @@ def misfit_for(setup, record: str) -> Misfit:
     )
 
 
+def _residuals_of(vector, names, setup, misfit):
+    return misfit.residuals(dict(zip(names, vector, strict=True)), setup)
+
+
+_residuals_at = eqx.filter_jit(_residuals_of)
+
+
 @eqx.filter_jit
 def _jacobian(vector, names, setup, misfit):
     """(residuals, d residuals / d log-factors [N, p]) by forward mode (a jvp a parameter)."""
 
     def residuals(v):
-        return misfit.residuals(dict(zip(names, v, strict=True)), setup)
+        return _residuals_of(v, names, setup, misfit)
 
     return residuals(vector), jax.jacfwd(residuals)(vector)
-
-
-@eqx.filter_jit
-def _residuals_at(vector, names, setup, misfit):
-    return misfit.residuals(dict(zip(names, vector, strict=True)), setup)
 
 
 @eqx.filter_jit
@@ -227,10 +229,13 @@ def run_inverse(
         theta, opt_state = _iterate(
             theta, opt_state, optimizer, setup, misfit, adjoint, probe, history, out, 0
         )
-        if starts:
-            loss = float(_loss_at(theta, setup, misfit)) if np.isfinite(history[-1]) else np.inf
-        else:
+        if not starts:
             loss = (history or [np.nan])[-1]
+        elif not np.isfinite(history[-1]):
+            loss = np.inf
+        else:  # L-BFGS's line search left the loss at theta in its state; Adam does not
+            stored = optax.tree.get(opt_state, "value", default=None)
+            loss = float(_loss_at(theta, setup, misfit) if stored is None else stored)
         tried.append((loss, theta, opt_state, history))
     start_losses = [t[0] for t in tried]
     kept = int(np.argmin(start_losses))

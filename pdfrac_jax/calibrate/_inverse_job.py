@@ -103,12 +103,9 @@ class InverseJob(Spec):
 
 def with_overrides(scene, overrides, option: str):
     """The scene with the dotted keys of `overrides` set (checked as a scene is)."""
-    from .._sweep._vary import set_key
+    from .._sweep._vary import set_keys
 
-    data = scene.to_dict()
-    for key, value in (overrides or {}).items():
-        data = set_key(data, key, value, option=option)
-    return type(scene).from_dict(data)
+    return type(scene).from_dict(set_keys(scene.to_dict(), overrides or {}, option))
 
 
 def run_inverse_job(path: str, out=print) -> str:
