@@ -18,13 +18,20 @@ def _setup():
     return pf.load_scene(str(ROOT / "calibration" / "inverse_plate.toml")).build()
 
 
-def test_one_fit_step_lowers_the_loss_and_factors_reach_the_setup(tmp_path):
+@pytest.fixture(scope="module")
+def short_record(tmp_path_factory):
+    """The plate and a noise-free record of its first 40 steps (made once)."""
     setup = _setup()
-    record = tmp_path / "record.h5"
+    record = tmp_path_factory.mktemp("record") / "record.h5"
     write_record(record, setup, NAMES, every=10, n_steps=40, probe_points=POINTS)
+    return setup, record
+
+
+def test_one_fit_step_lowers_the_loss_and_factors_reach_the_setup(short_record):
+    setup, record = short_record
     result = run_inverse(
         setup,
-        str(record),
+        record,
         {"load": 1.3, "beta": 0.7},
         steps=2,
         gauss_newton_steps=0,
@@ -57,7 +64,7 @@ def test_synthetic_record_is_recovered_within_one_percent_from_thirty_percent_of
     record = tmp_path / "record.h5"
     write_record(record, setup, NAMES, every=10, n_steps=200, probe_points=POINTS)
     start = {"bond_energy": 1.3, "beta": 0.7, "load": 1.3}
-    result = run_inverse(setup, str(record), start, steps=25)
+    result = run_inverse(setup, record, start, steps=25)
     for name, value in result["factors"].items():
         assert value == pytest.approx(1.0, abs=0.01), (name, value)
 
@@ -87,7 +94,7 @@ def test_fit_reports_the_gauss_newton_spread(tmp_path):
     setup = _setup()
     record = tmp_path / "record.h5"
     write_record(record, setup, NAMES, every=10, n_steps=40, probe_points=POINTS, noise=0.01)
-    result = run_inverse(setup, str(record), {"load": 1.02, "beta": 0.98}, steps=3)
+    result = run_inverse(setup, record, {"load": 1.02, "beta": 0.98}, steps=3)
     gn = result["gauss_newton"]
     assert gn["names"] == ["beta", "load"]
     assert np.all(gn["std"] > 0) and np.all(gn["std"] < 0.1)
@@ -95,8 +102,7 @@ def test_fit_reports_the_gauss_newton_spread(tmp_path):
 
 
 def test_a_record_at_half_the_time_step_is_fitted_at_the_same_times(tmp_path):
-    from pdfrac_jax.calibrate import read_record
-    from pdfrac_jax.calibrate._inverse import misfit_for
+    from pdfrac_jax.calibrate import loss_landscape, observation_steps, read_record
 
     setup = _setup()
     fine = pf.load_scene(str(ROOT / "calibration" / "inverse_plate.toml"))
@@ -107,25 +113,25 @@ def test_a_record_at_half_the_time_step_is_fitted_at_the_same_times(tmp_path):
     record = tmp_path / "fine.h5"
     write_record(record, fine_setup, NAMES, every=20, n_steps=80, probe_points=POINTS)
     assert read_record(record).dt == pytest.approx(dt / 2, rel=1e-12)
-    misfit = misfit_for(setup, str(record))
-    assert (misfit.every, misfit.n_steps) == (10, 40)
+    assert observation_steps(read_record(record), dt) == (10, 40)
     # the same motion at twice the step: the misfit is Verlet's O(dt^2) difference
-    assert float(misfit.loss({"load": np.float64(0.0)}, setup)) < 1e-4
-    assert float(misfit.loss({"load": np.float64(0.05)}, setup)) > 1e-3
+    same, off = loss_landscape(setup, record, {"load": [1.0, np.exp(0.05)]})
+    assert same < 1e-4
+    assert off > 1e-3
     data["time"]["dt"] = dt / 1.5
     odd = type(fine).from_dict(data).build()
     write_record(record, odd, NAMES, every=2, n_steps=12, probe_points=POINTS)
     with pytest.raises(pf.SceneError, match=r"falls? between the fitting scene's steps"):
-        misfit_for(setup, str(record))
+        observation_steps(read_record(record), dt)
+    with pytest.raises(pf.SceneError, match=r"falls? between the fitting scene's steps"):
+        loss_landscape(setup, record, {"load": [1.0]})
 
 
-def test_multi_start_keeps_the_start_with_the_lowest_loss(tmp_path):
-    setup = _setup()
-    record = tmp_path / "record.h5"
-    write_record(record, setup, NAMES, every=10, n_steps=40, probe_points=POINTS)
+def test_multi_start_keeps_the_start_with_the_lowest_loss(short_record):
+    setup, record = short_record
     result = run_inverse(
         setup,
-        str(record),
+        record,
         {"load": 1.6, "beta": 0.6},
         starts=[{"load": 1.05, "beta": 1.0}, {"load": 0.5, "beta": 1.5}],
         start_steps=1,
@@ -153,19 +159,17 @@ def test_inverse_job_starts_and_overrides_are_checked():
         InverseJob.from_dict({"inverse": base | {"steps": 0, "gauss_newton_steps": 0}})
 
 
-def test_loss_landscape_is_the_fit_loss_and_sensitivities_add_up(tmp_path):
+def test_loss_landscape_is_the_fit_loss_and_sensitivities_add_up(short_record):
     from pdfrac_jax.calibrate import loss_landscape, observable_sensitivity
 
-    setup = _setup()
-    record = tmp_path / "record.h5"
-    write_record(record, setup, NAMES, every=10, n_steps=40, probe_points=POINTS)
+    setup, record = short_record
     losses = loss_landscape(
-        setup, str(record), {"load": [1.0, 1.1, 0.9], "beta": [1.0, 1.0, 1.2]}, batch=2
+        setup, record, {"load": [1.0, 1.1, 0.9], "beta": [1.0, 1.0, 1.2]}, batch=2
     )
     assert losses[0] < 1e-20 and losses[1] > 1e-4 and losses[2] > 1e-4
     result = run_inverse(
         setup,
-        str(record),
+        record,
         {"load": 1.1, "beta": 1.0},
         steps=1,
         gauss_newton_steps=0,
@@ -173,7 +177,7 @@ def test_loss_landscape_is_the_fit_loss_and_sensitivities_add_up(tmp_path):
     )
     assert losses[1] == pytest.approx(result["loss"][0], rel=1e-9)
     factors = {"load": 1.0, "beta": 1.0, "bond_energy": 1.0}
-    table = observable_sensitivity(setup, str(record), factors)
+    table = observable_sensitivity(setup, record, factors)
     assert set(table) == set(NAMES) | {"all"}
     for name in factors:
         total = np.sqrt(sum(table[k]["sensitivity"][name] ** 2 for k in NAMES))
