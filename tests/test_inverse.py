@@ -133,7 +133,7 @@ def test_multi_start_keeps_the_start_with_the_lowest_loss(short_record):
         setup,
         record,
         {"load": 1.6, "beta": 0.6},
-        starts=[{"load": 1.05, "beta": 1.0}, {"load": 0.5, "beta": 1.5}],
+        starts=[{"load": 1.05, "beta": 1.0}, {"load": 0.5, "beta": 1.2}],
         start_steps=1,
         steps=2,
         gauss_newton_steps=0,
@@ -185,3 +185,32 @@ def test_loss_landscape_is_the_fit_loss_and_sensitivities_add_up(short_record):
     # before bonds fail, C at a fixed stiffness only reaches the potential's curvature
     probe = table["probe_u"]["sensitivity"]
     assert probe["bond_energy"] < 0.1 * probe["beta"]
+
+
+def test_a_window_is_the_fit_of_the_record_cut_at_its_steps(short_record, tmp_path):
+    setup, record = short_record
+    start = {"load": 1.1, "beta": 0.95}
+    result = run_inverse(
+        setup, record, start, steps=0, gauss_newton_steps=1, windows=(20,), window_steps=2
+    )
+    (part,) = result["windows"]
+    assert part["n_steps"] == 20 and part["loss"][-1] < 1e-2 * part["loss"][0]
+    assert result["loss"][-1] < 1e-6  # the whole record after the window's fit
+    cut = tmp_path / "cut.h5"
+    write_record(cut, setup, NAMES, every=10, n_steps=20, probe_points=POINTS)
+    alone = run_inverse(setup, cut, start, steps=0, gauss_newton_steps=1)
+    assert alone["loss"][0] == pytest.approx(part["loss"][0], rel=1e-9)
+    with pytest.raises(pf.SceneError, match=r"inverse.windows: 25 steps must be a multiple"):
+        run_inverse(setup, record, start, steps=0, gauss_newton_steps=1, windows=(25,))
+    with pytest.raises(pf.SceneError, match=r"inverse.windows = \[30, 20\] must increase"):
+        run_inverse(setup, record, start, steps=0, gauss_newton_steps=1, windows=(30, 20))
+    base = {"scene": "small", "record": "r.h5", "start": {"load": 1.3}}
+    with pytest.raises(pf.SceneError, match=r"inverse.windows = \[20, 10\] must be increasing"):
+        InverseJob.from_dict({"inverse": base | {"windows": [20, 10]}})
+
+
+def test_a_start_past_the_stability_limit_is_refused_before_any_run(short_record):
+    setup, record = short_record
+    edge = (setup.dt_limit / float(setup.simulation.dt)) ** 2  # beta scales the stiffness
+    with pytest.raises(pf.SceneError, match=r"inverse.starts\[0\].beta = .* puts the stability"):
+        run_inverse(setup, record, {"beta": 1.0}, starts=[{"beta": 1.01 * edge}], steps=2)

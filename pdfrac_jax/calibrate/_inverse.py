@@ -47,8 +47,9 @@ def with_factors(setup, factors: dict):
 def _adjoint_for(setup):
     """The reversible adjoint (about 2.5 forward runs a gradient, flat memory) where the
     scene's law allows it, else observe's default."""
-    law = setup.simulation.model.degradation
-    return ReversibleAdjoint() if law.irreversible is None else None
+    model = setup.simulation.model
+    reversible = model.degradation.irreversible is None and model.contact is None
+    return ReversibleAdjoint() if reversible else None
 
 
 class Misfit(eqx.Module):
@@ -80,6 +81,20 @@ class Misfit(eqx.Module):
 
     def loss(self, log_factors, setup, adjoint=None):
         return jnp.sum(self.residuals(log_factors, setup, adjoint) ** 2)
+
+    def window(self, n_steps: int) -> "Misfit":
+        """The misfit of the record's first `n_steps` steps (of the fitting scene), each
+        series weighted by its own mean square over that window."""
+        if not (0 < n_steps < self.n_steps and n_steps % self.every == 0):
+            example = max(self.every, self.n_steps // 2 // self.every * self.every)
+            raise SceneError(
+                f"inverse.windows: {n_steps!r} steps must be a multiple of the fit's "
+                f"observation interval, {self.every} steps, below the record's "
+                f"{self.n_steps}; e.g. {example}."
+            )
+        target = {k: v[: n_steps // self.every + 1] for k, v in self.target.items()}
+        scale = {k: jnp.mean(v**2) for k, v in target.items()}
+        return Misfit(self.observables, target, scale, self.every, n_steps)
 
 
 def misfit_for(setup, record: str) -> Misfit:
@@ -184,6 +199,8 @@ def run_inverse(
     covariance: bool = True,
     starts=(),
     start_steps=10,
+    windows=(),
+    window_steps=4,
     out=None,
 ):
     """Fit `parameters` ({name: start factor}) of `setup` to `record` on the log-factors
@@ -193,6 +210,12 @@ def run_inverse(
     Gradients through the reversible adjoint where the law allows it. With `starts`
     (more start factor dicts, same names), a multi-start: `start_steps` iterations from
     each start (`parameters` first), then the lowest loss goes on to `steps` in all.
+    With `windows` (increasing step counts of the fitting scene), a continuation in time
+    before the Levenberg-Marquardt steps on the whole record: `window_steps` of them on
+    the record's first `windows[0]` steps, then on the first `windows[1]`, ... A short
+    window is cheaper and less nonlinear: the signals have not yet drifted a wave period
+    apart (on the seed's plate from 20% off the whole record's Gauss-Newton steps crept
+    along the C-load valley; a 700-step window reached the truth in four).
 
     Returns:
         A dict: factors, loss history (of the start kept), iterations, wall_s,
@@ -202,18 +225,32 @@ def run_inverse(
         covariance=False and no Gauss-Newton steps).
 
     Adam (lr 0.04, 80 iterations) stalled in the valley where load and stiffness trade
-    off (loss 3e-3, factors 9-38% off); L-BFGS follows it, and stopped ten times above
-    the noise floor from one noise seed in three, in a second minimum."""
-    for start in (parameters, *starts):
+    off (loss 3e-3, factors 9-38% off); L-BFGS follows it (with a multi-start, to the
+    noise floor from every seed of `inverse_noisy`). A start whose beta puts the
+    stability limit below dt is refused: the run would grow without bound."""
+    dt = float(setup.simulation.dt)
+    for number, start in enumerate((parameters, *starts)):
+        key = "inverse.start" if number == 0 else f"inverse.starts[{number - 1}]"
         for name in start:
             if name not in PARAMETERS:
                 raise SceneError(f"inverse.parameters: {name!r} is not one of {PARAMETERS}.")
+        # beta scales the stiffness g''(0) = 2 C beta, so the limit as 1 / sqrt(beta)
+        if start.get("beta", 1.0) > (setup.dt_limit / dt) ** 2:
+            raise SceneError(
+                f"{key}.beta = {start['beta']!r} puts the stability limit below the scene's "
+                f"dt = {dt:.4g} s ({setup.dt_limit / start['beta'] ** 0.5:.4g} s); start "
+                f"below {(setup.dt_limit / dt) ** 2:.4g}, or set a smaller dt in "
+                '[inverse.overrides] ("time.dt").'
+            )
         if sorted(start) != sorted(parameters):
             raise SceneError(
                 f"inverse.starts: {sorted(start)} must name the same parameters as the "
                 f"start, {sorted(parameters)}."
             )
     misfit = misfit_for(setup, record)
+    if list(windows) != sorted(set(windows)):
+        raise SceneError(f"inverse.windows = {list(windows)} must increase, e.g. [600, 1200].")
+    shorter = [misfit.window(n) for n in windows]  # checked before any compile
     dtype = jnp.result_type(float)  # L-BFGS in float64 where JAX has it, for any run
     adjoint = _adjoint_for(setup)
     optimizer = _optimizer(learning_rate)
@@ -246,6 +283,19 @@ def run_inverse(
     names = sorted(theta)
     vector = jnp.stack([theta[k] for k in names])
     result = dict(iterations=steps, start_losses=start_losses, start_index=kept, gauss_newton=None)
+    for part in shorter:
+        vector, _, _, losses = levenberg_marquardt(
+            vector,
+            lambda v, m=part: _jacobian(v, tuple(names), setup, m),
+            lambda v, m=part: _residuals_at(v, tuple(names), setup, m),
+            window_steps,
+            out,
+        )
+        result.setdefault("windows", []).append(
+            dict(n_steps=part.n_steps, loss=losses, factors=jnp.exp(vector))
+        )
+        if out is not None:
+            out(f"  window of {part.n_steps} steps: loss {losses[0]:.3e} -> {losses[-1]:.3e}")
     if covariance or gauss_newton_steps:
         vector, residuals, jac, losses = levenberg_marquardt(
             vector,

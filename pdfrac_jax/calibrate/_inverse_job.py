@@ -55,6 +55,8 @@ class InverseSpec(Spec):
     starts: Any = ()  # more start tables: a multi-start, `start_steps` iterations each
     start_steps: int = 10
     overrides: Any = None  # {dotted scene key: value} for the fitting scene
+    windows: Any = ()  # continuation in time: Levenberg-Marquardt on the first N steps
+    window_steps: int = 4  # Levenberg-Marquardt steps on each window
     synthetic: SyntheticSpec | None = None
 
     def validate(self):
@@ -84,6 +86,23 @@ class InverseSpec(Spec):
             not self.starts or 1 <= self.start_steps <= self.steps,
             f"inverse.start_steps = {self.start_steps!r} must lie in [1, steps = {self.steps}].",
         )
+        require(
+            isinstance(self.windows, list | tuple)
+            and all(isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in self.windows)
+            and list(self.windows) == sorted(set(self.windows)),
+            f"inverse.windows = {self.windows!r} must be increasing step counts, e.g. [600, 1200].",
+        )
+        require(
+            self.window_steps >= 1,
+            f"inverse.window_steps = {self.window_steps!r} must be >= 1.",
+        )
+        syn = self.synthetic
+        for n in self.windows if syn else ():
+            require(
+                n % syn.every == 0 and n < syn.n_steps,
+                f"inverse.windows: {n} steps must be a multiple of inverse.synthetic.every = "
+                f"{syn.every} below n_steps = {syn.n_steps}.",
+            )
         for key, table in (("inverse.overrides", self.overrides),) + (
             (("inverse.synthetic.overrides", self.synthetic.overrides),) if self.synthetic else ()
         ):
@@ -151,6 +170,8 @@ def run_inverse_job(path: str, out=print) -> str:
             gauss_newton_steps=spec.gauss_newton_steps,
             starts=[dict(t) for t in spec.starts],
             start_steps=spec.start_steps,
+            windows=tuple(spec.windows),
+            window_steps=spec.window_steps,
             out=out,
         )
         runs.append(result)
@@ -160,10 +181,21 @@ def run_inverse_job(path: str, out=print) -> str:
         truth = "truth 1 for a record made by the fitting scene"
         lines.append(
             f"record {os.path.basename(record)}: {result['iterations']} L-BFGS iterations and "
-            f"{spec.gauss_newton_steps} Levenberg-Marquardt steps in "
-            f"{result['wall_s']:.1f} s; loss {result['loss'][0]:.3e} -> {result['loss'][-1]:.3e}; "
-            f"recovered factors ({truth}): {errors}"
+            f"{spec.gauss_newton_steps} Levenberg-Marquardt steps"
+            + (f" after windows of {list(spec.windows)} steps" if spec.windows else "")
+            + f" in {result['wall_s']:.1f} s; loss {result['loss'][0]:.3e} -> "
+            f"{result['loss'][-1]:.3e}; recovered factors ({truth}): {errors}"
         )
+        for part in result.get("windows", []):
+            lines.append(
+                f"  first on the record's first {part['n_steps']} steps ({spec.window_steps} "
+                f"Levenberg-Marquardt steps): loss {part['loss'][0]:.3e} -> "
+                f"{part['loss'][-1]:.3e}; factors "
+                + ", ".join(
+                    f"{k} {float(v):.5f}"
+                    for k, v in zip(sorted(spec.start), part["factors"], strict=True)
+                )
+            )
         if spec.starts:
             lines.append(
                 f"  loss after {spec.start_steps} iterations from each start: "
