@@ -16,6 +16,7 @@ from . import study as study
 from ._adjoint import ReversibleAdjoint as ReversibleAdjoint
 from ._conditions import NoFailRegion as NoFailRegion
 from ._conditions import PrescribedMotion as PrescribedMotion
+from ._contact import PenaltyContact as PenaltyContact
 from ._degradation import AbstractDegradation as AbstractDegradation
 from ._degradation import InstantBreak as InstantBreak
 from ._degradation import MaxStrainDegradation as MaxStrainDegradation

@@ -71,9 +71,11 @@ def run_pieces(setup: Setup, *, steps: int = 20, repeats: int = 7) -> list[dict]
     variants = [(elastic, initial_state(elastic)), (_variant(sim, track_energy=False), setup.state)]
     if sim.track_energy:
         variants.append((sim, setup.state))
-    conditions = bool(sim.motions) or sim.no_fail is not None
+    contact = sim.model.contact is not None
+    conditions = bool(sim.motions) or sim.no_fail is not None or contact
     if conditions:  # the same step without the conditions, timed in the same alternation
-        bare = dataclasses.replace(sim, motions=(), no_fail=None)
+        model = dataclasses.replace(sim.model, contact=None)
+        bare = dataclasses.replace(sim, motions=(), no_fail=None, model=model)
         variants.append((bare, setup.state))
     ms = _ms_per_step(variants, steps, repeats)
     rows.append(
@@ -109,6 +111,7 @@ def run_pieces(setup: Setup, *, steps: int = 20, repeats: int = 7) -> list[dict]
     if conditions:
         parts = [f"{len(sim.motions)} prescribed motion(s)"] if sim.motions else []
         parts += ["no-fail bonds"] if sim.no_fail is not None else []
+        parts += ["contact"] if contact else []
         rows.append(
             dict(
                 piece="conditions",

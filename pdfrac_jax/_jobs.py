@@ -118,6 +118,13 @@ def condition_lines(setup: Setup) -> list[str]:
         lines.append(
             f"no-fail: {int(np.sum(np.asarray(sim.no_fail.mask)))} nodes (bonds never degrade)"
         )
+    contact = sim.model.contact
+    if contact is not None:
+        lines.append(
+            f"contact: penalty on unbonded pairs closer than {float(contact.radius):.4g} m "
+            f"({float(contact.radius / sim.lattice.spacing):.3g} h), stiffness "
+            f"{float(contact.stiffness):.3g} g''(0)"
+        )
     if scene is not None and scene.initial.parts:
         lines.append(f"initial parts: {len(scene.initial.parts)} region(s) with own velocity")
     return lines

@@ -14,6 +14,8 @@ import jax.numpy as jnp
 from jax import lax
 from jaxtyping import Array, Bool, Float
 
+from ._contact import PenaltyContact
+from ._contact._penalty import pairs_in_body
 from ._degradation import AbstractDegradation, InstantBreak
 from ._errors import SceneError
 from ._influence import AbstractInfluence, LinearInfluence
@@ -22,12 +24,14 @@ from ._potential import AbstractPotential
 
 
 class Model(eqx.Module):
-    """Constitutive model: potential g, influence J, degradation gamma and mass density (kg/m^3)."""
+    """Constitutive model: potential g, influence J, degradation gamma and mass density
+    (kg/m^3); contact between unbonded nodes (`PenaltyContact`) or None."""
 
     potential: AbstractPotential
     density: Float[Array, ""]
     influence: AbstractInfluence = LinearInfluence()
     degradation: AbstractDegradation = InstantBreak()
+    contact: PenaltyContact | None = None
 
     def __check_init__(self):
         try:
@@ -94,11 +98,26 @@ def force_density(
     g and g' for the energy sums).
     """
     coef = force_coefficients(model, lattice)
+    contact = contact_terms(model, lattice, r[0].shape != lattice.shape)
     mags = []
     for k in range(len(lattice.offsets)):
         slope = model.potential.dg(r[k]) if dg is None else dg[k]
-        mags.append(coef[k] * gamma[k] * slope)
+        mag = coef[k] * gamma[k] * slope
+        if contact is not None:  # the unbonded pairs' repulsion, in the same pass
+            law, onset, in_body = contact
+            weight = jnp.where(in_body[k], 1.0 - gamma[k], 0.0)
+            mag = mag + coef[k] * law.slope(model.potential, r[k], onset[k], weight)
+        mags.append(mag)
+    if contact is not None:  # made once: fused into the gathers, each shifted read
+        mags = list(lax.optimization_barrier(jnp.stack(mags)))  # redid it (-8% a step)
     return bond_divergence(lattice, mags, tangent_once=model.degradation.tangent_once)
+
+
+def contact_terms(model: Model, lattice: Lattice, extended: bool):
+    """(contact, its onset r per offset, pairs in the body per offset) or None."""
+    if model.contact is None:
+        return None
+    return model.contact, model.contact.onset(lattice), pairs_in_body(lattice, extended)
 
 
 def force_coefficients(model: Model, lattice: Lattice) -> Float[Array, " bonds"]:
@@ -156,11 +175,25 @@ def pair_energy_weight(model: Model, lattice: Lattice) -> Float[Array, " bonds"]
 
 
 def elastic_energy(model: Model, lattice: Lattice, u, intact, history) -> Float[Array, ""]:
-    """E = sum_x sum_y rho_eps gamma g(r) V V (J/m in 2D, J in 3D)."""
+    """E = sum_x sum_y rho_eps gamma g(r) V V (J/m in 2D, J in 3D), plus the contact
+    penalty's energy with contact on."""
     r = bond_r(lattice, u)
     gamma = bond_gamma(model, lattice, intact, history)
     w = pair_energy_weight(model, lattice)
-    return sum(w[k] * jnp.sum(gamma[k] * model.potential.g(r[k])) for k in range(len(r)))
+    E = sum(w[k] * jnp.sum(gamma[k] * model.potential.g(r[k])) for k in range(len(r)))
+    contact = contact_terms(model, lattice, False)
+    if contact is not None:  # the penalty's energy (contact forces are -grad of it)
+        law, onset, in_body = contact
+        E = E + sum(
+            w[k]
+            * jnp.sum(
+                law.energy(
+                    model.potential, r[k], onset[k], jnp.where(in_body[k], 1.0 - gamma[k], 0.0)
+                )
+            )
+            for k in range(len(r))
+        )
+    return E
 
 
 def strain_energy_density(model: Model, lattice: Lattice, u, intact, history):

@@ -97,6 +97,28 @@ def test_reversal_is_exact_through_fracture_in_float32(model, n_steps):
     assert int(jnp.sum(setup.state.intact)) > 0
 
 
+def test_a_compiled_float32_gradient_of_a_fitted_load_meets_the_forward_states():
+    # Under jit (64-bit JAX on, as here) XLA fused the fitted field (field x factor) into
+    # the forward and backward loops differently, and the rebuilt states missed the
+    # forward ones once bonds broke; the passes now read the Simulation materialized.
+    setup = _setup(precision="float32")
+    observables = {"K": pf.Energy("kinetic"), "D": pf.DamageIntegral()}
+
+    def loss(scale, **options):
+        run = with_factors(setup, {"load": scale})
+        out = pf.observe(run, observables, every=10, n_steps=600, **options)
+        return jnp.sum(out["K"]) + jnp.sum(out["D"])
+
+    one = jnp.asarray(1.0, jnp.float32)
+    _, slope = jax.jit(jax.value_and_grad(lambda s: loss(s, adjoint=pf.ReversibleAdjoint())))(one)
+    _, reference = jax.jit(jax.value_and_grad(loss))(one)
+    assert float(reference) > 0
+    # Measured: float64 141871.26 (both adjoints); float32 checkpointed 141859 (-0.008%),
+    # reversible 140962 (-0.64%; -0.45% without 64-bit JAX): bonds that break a step
+    # apart in the fixed-point run put the gradient on a neighbouring smooth piece.
+    np.testing.assert_allclose(float(slope), float(reference), rtol=1e-2)
+
+
 def test_reversible_forward_is_the_run_to_rounding():
     setup = _setup(precision="float32")
     observables = {"K": pf.Energy("kinetic"), "D": pf.DamageIntegral()}

@@ -19,8 +19,18 @@ def _scalars(state: State):
     return (state.time, state.step, state.external_work, state.damage_energy, state.nonfinite_step)
 
 
+def materialized(sim):
+    """The Simulation's arrays behind an optimization barrier: the forward and backward
+    passes must compute each force bit for bit alike, and XLA fused a field computed
+    outside them (a fitted load: field x factor) into each pass's loop differently (with
+    64-bit JAX on, a float32 run's rebuilt states missed the forward ones)."""
+    arrays, rest = eqx.partition(sim, eqx.is_array)
+    return eqx.combine(lax.optimization_barrier(arrays), rest)
+
+
 def _forward(sim, grid, state, observables, every, n_obs):
     """The run in fixed point, with the step each bond broke at."""
+    sim = materialized(sim)
     dtype = jnp.int16 if every * n_obs < 2**15 else jnp.int32
 
     def one(carry, _):

@@ -24,7 +24,7 @@ from .._errors import SceneError
 from .._stepper import Simulation, drift, kick, step_work
 from ._bonds import bond_parameters, reverse_bond_pass
 from ._fixed import add, fixed_point_simulation, fixed_step_back, subtract, to_fixed
-from ._forward import _forward, _largest, _measure
+from ._forward import _forward, _largest, _measure, materialized
 from ._rebuild import rebuilt_state
 
 
@@ -67,6 +67,11 @@ def check_reversible(sim: Simulation, observables) -> Simulation:
         )
     if sim.lattice.shard_axis is not None:
         raise SceneError("ReversibleAdjoint: a grid split over devices is not supported.")
+    if sim.model.contact is not None:
+        raise SceneError(
+            "ReversibleAdjoint: its hand-written bond pass has no contact term yet; observe "
+            "a scene with [contact] with the default (checkpointed) adjoint."
+        )
     if sim.motions and sim.track_energy:
         from .._observe import Energy
 
@@ -127,6 +132,7 @@ def _backward(
     adjoint, sim, grid, state0, observables, every, n_obs, residuals, cot_out, differentiate
 ):
     final, U_final, V_final, broke_at, scalars = residuals
+    sim = materialized(sim)
     dt, shape = sim.dt, sim.lattice.shape
     U_start, V_start = to_fixed(sim, grid, state0)
     state0 = eqx.tree_at(

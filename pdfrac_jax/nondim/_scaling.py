@@ -33,7 +33,7 @@ class Scales(eqx.Module):
 
 def _convert(sim: Simulation, s: Scales, forward: bool) -> Simulation:
     """Each component rescales itself (`scaled` on the potential, the law, the lattice,
-    the loads and the prescribed motions); the density is the one group kept here."""
+    the loads, the prescribed motions and the contact); the density is the one group kept here."""
     L, T0, G = (s.length, s.time, s.energy) if forward else (1 / s.length, 1 / s.time, 1 / s.energy)
     model = sim.model
     model = eqx.tree_at(
@@ -45,6 +45,8 @@ def _convert(sim: Simulation, s: Scales, forward: bool) -> Simulation:
             model.degradation.scaled(L, T0),
         ),
     )
+    if model.contact is not None:
+        model = eqx.tree_at(lambda m: m.contact, model, model.contact.scaled(L))
     loads = tuple(load.scaled(L, T0, G) for load in sim.loads)
     lattice = sim.lattice.scaled(L)
     V = sim.frame_velocity

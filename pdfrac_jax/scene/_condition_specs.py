@@ -1,4 +1,4 @@
-"""The scene's condition sections: prescribed motion, tractions and no-fail regions.
+"""The scene's condition sections: prescribed motion, tractions, no-fail regions, contact.
 Quantities in SI units; types checked by `Spec`, value rules in each `validate`."""
 
 import numpy as np
@@ -142,3 +142,24 @@ class NoFailSpec(Spec):
 
     section = "no_fail"
     region: ShapeSpec
+
+
+class ContactSpec(Spec):
+    """Penalty contact between nodes whose bond is broken or cut (`PenaltyContact`): a
+    `[contact]` table turns it on. radius (m; default the grid spacing), stiffness (the
+    penalty's curvature over the bond stiffness g''(0), in (0, 1])."""
+
+    section = "contact"
+    radius: float | None = None
+    stiffness: float = 1.0
+
+    def validate(self):
+        require(
+            self.radius is None or self.radius > 0,
+            f"contact.radius = {self.radius!r} must be positive (m); omit it for the grid spacing.",
+        )
+        require(
+            0 < self.stiffness <= 1,
+            f"contact.stiffness = {self.stiffness!r} must lie in (0, 1] (a fraction of the "
+            "bond stiffness g''(0); above 1 the stability limit no longer holds).",
+        )

@@ -10,6 +10,7 @@ import numpy as np
 import tomli_w
 
 from .._closed_form import bond_energy_for, bond_stiffness_for, check_poisson
+from .._contact import PenaltyContact
 from .._driver import SaveAt, Setup
 from .._errors import SceneError
 from .._geometry import Segment
@@ -19,7 +20,7 @@ from .._loads import BodyForce
 from .._model import Model
 from .._stability import stable_time_step
 from .._stepper import Simulation
-from ._condition_specs import MotionSpec, NoFailSpec, TractionSpec, motion_names
+from ._condition_specs import ContactSpec, MotionSpec, NoFailSpec, TractionSpec, motion_names
 from ._conditions_build import (
     build_motions,
     build_no_fail,
@@ -60,6 +61,7 @@ class Scene(Spec):
     motion: tuple[MotionSpec, ...] = ()
     traction: tuple[TractionSpec, ...] = ()
     no_fail: tuple[NoFailSpec, ...] = ()
+    contact: ContactSpec | None = None
     initial: InitialSpec = InitialSpec()
     output: OutputSpec = OutputSpec()
     precision: str = "float32"
@@ -180,7 +182,15 @@ class Scene(Spec):
             density=jnp.asarray(self.material.density, dtype),
             influence=influence,
             degradation=m.build_degradation(),
+            contact=self._contact(dtype),
         )
+
+    def _contact(self, dtype) -> PenaltyContact | None:
+        c = self.contact
+        if c is None:
+            return None
+        radius = self.grid.spacing if c.radius is None else c.radius
+        return PenaltyContact(jnp.asarray(radius, dtype), jnp.asarray(c.stiffness, dtype))
 
     def _requested_times(self) -> list[float]:
         """The end and every save time or period the scene asks for (s)."""

@@ -82,6 +82,8 @@ def convert(path: str, annotation, value):
         if value is None and type(None) in args:
             return None
         options = [a for a in args if a is not type(None)]
+        if len(options) == 1:  # `X | None`: X's own message (a table's key, its rule)
+            return convert(path, options[0], value)
         for option in options[:-1]:
             try:
                 return convert(path, option, value)
