@@ -3,6 +3,7 @@ docstrings), so that what the documentation lists cannot drift from what is chec
 
 import dataclasses
 import inspect
+import types
 import typing
 
 from ._schema import Spec, _expected, _toml
@@ -42,6 +43,10 @@ def _spec_of(annotation) -> tuple[type | None, bool]:
     """(the Spec a field holds, whether as an array of tables)."""
     if isinstance(annotation, type) and issubclass(annotation, Spec):
         return annotation, False
+    if typing.get_origin(annotation) in (types.UnionType, typing.Union):  # `X | None`
+        options = [a for a in typing.get_args(annotation) if a is not type(None)]
+        if len(options) == 1:
+            return _spec_of(options[0])
     if typing.get_origin(annotation) is tuple:
         args = typing.get_args(annotation)
         if args and isinstance(args[0], type) and issubclass(args[0], Spec):
