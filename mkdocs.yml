@@ -39,6 +39,7 @@ nav:
       - Writing a scene: scenes.md
       - Every scene key: scene-keys.md
       - Held, pushed and struck: conditions.md
+      - Contact: contact.md
   - Running:
       - Command line: cli.md
       - Python: python.md

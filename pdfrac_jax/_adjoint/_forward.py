@@ -24,7 +24,7 @@ def materialized(sim):
     passes must compute each force bit for bit alike, and XLA fused a field computed
     outside them (a fitted load: field x factor) into each pass's loop differently (with
     64-bit JAX on, a float32 run's rebuilt states missed the forward ones)."""
-    arrays, rest = eqx.partition(sim, eqx.is_array)
+    arrays, rest = eqx.partition(sim, eqx.is_inexact_array)
     return eqx.combine(lax.optimization_barrier(arrays), rest)
 
 
