@@ -181,10 +181,14 @@ class Lattice(eqx.Module):
             total = both if total is None else combine(total, both)
         return total
 
-    def bonds_in_body(self) -> list[Array]:
-        """Per offset: both ends of the bond in the material."""
-        padded = self.pad(self.material)
-        return [self.material & self.neighbour(padded, k) for k in range(len(self.offsets))]
+    def bonds_in_body(self, *, extended: bool = False) -> list[Array]:
+        """Per offset: both ends of the bond in the material; on the grid, or on the
+        extended domain (grid + halo, as `bond_r(..., extended=True)` lays bonds out)."""
+        p = self.halo
+        pad, margin = (2 * p, p) if extended else (p, 0)
+        padded = self.pad(self.material, pad, fill=False)
+        start = padded[self.window((0,) * self.dim, 0, pad, margin)]
+        return [start & padded[self.window(o, 0, pad, margin)] for o in self.offsets]
 
     # ---- construction ---------------------------------------------------------------
     @classmethod

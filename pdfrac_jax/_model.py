@@ -15,7 +15,6 @@ from jax import lax
 from jaxtyping import Array, Bool, Float
 
 from ._contact import PenaltyContact
-from ._contact._penalty import pairs_in_body
 from ._degradation import AbstractDegradation, InstantBreak
 from ._errors import SceneError
 from ._influence import AbstractInfluence, LinearInfluence
@@ -105,8 +104,7 @@ def force_density(
         mag = coef[k] * gamma[k] * slope
         if contact is not None:  # the unbonded pairs' repulsion, in the same pass
             law, onset, in_body = contact
-            weight = jnp.where(in_body[k], 1.0 - gamma[k], 0.0)
-            mag = mag + coef[k] * law.slope(model.potential, r[k], onset[k], weight)
+            mag = mag + coef[k] * law.slope(model.potential, r[k], onset[k], gamma[k], in_body[k])
         mags.append(mag)
     if contact is not None:  # made once: fused into the gathers, each shifted read
         mags = list(lax.optimization_barrier(jnp.stack(mags)))  # redid it (-8% a step)
@@ -117,7 +115,8 @@ def contact_terms(model: Model, lattice: Lattice, extended: bool):
     """(contact, its onset r per offset, pairs in the body per offset) or None."""
     if model.contact is None:
         return None
-    return model.contact, model.contact.onset(lattice), pairs_in_body(lattice, extended)
+    in_body = lattice.bonds_in_body(extended=extended)
+    return model.contact, model.contact.onset(lattice), in_body
 
 
 def force_coefficients(model: Model, lattice: Lattice) -> Float[Array, " bonds"]:
@@ -184,15 +183,10 @@ def elastic_energy(model: Model, lattice: Lattice, u, intact, history) -> Float[
     contact = contact_terms(model, lattice, False)
     if contact is not None:  # the penalty's energy (contact forces are -grad of it)
         law, onset, in_body = contact
-        E = E + sum(
-            w[k]
-            * jnp.sum(
-                law.energy(
-                    model.potential, r[k], onset[k], jnp.where(in_body[k], 1.0 - gamma[k], 0.0)
-                )
-            )
-            for k in range(len(r))
-        )
+        energy = [
+            law.energy(model.potential, r[k], onset[k], gamma[k], in_body[k]) for k in range(len(r))
+        ]
+        E = E + sum(w[k] * jnp.sum(energy[k]) for k in range(len(r)))
     return E
 
 

@@ -18,6 +18,11 @@ def _setup():
     return pf.load_scene(str(ROOT / "calibration" / "inverse_plate.toml")).build()
 
 
+def _gradient_fit(setup, record, start, **options):
+    """`run_inverse` with its gradient iterations alone (no Gauss-Newton, no covariance)."""
+    return run_inverse(setup, record, start, gauss_newton_steps=0, covariance=False, **options)
+
+
 @pytest.fixture(scope="module")
 def short_record(tmp_path_factory):
     """The plate and a noise-free record of its first 40 steps (made once)."""
@@ -29,14 +34,7 @@ def short_record(tmp_path_factory):
 
 def test_one_fit_step_lowers_the_loss_and_factors_reach_the_setup(short_record):
     setup, record = short_record
-    result = run_inverse(
-        setup,
-        record,
-        {"load": 1.3, "beta": 0.7},
-        steps=2,
-        gauss_newton_steps=0,
-        covariance=False,
-    )
+    result = _gradient_fit(setup, record, {"load": 1.3, "beta": 0.7}, steps=2)
     assert result["loss"][-1] < result["loss"][0]
     scaled = with_factors(setup, {"bond_energy": 2.0, "beta": 0.5, "load": 3.0})
     pot, base = scaled.simulation.model.potential, setup.simulation.model.potential
@@ -129,15 +127,13 @@ def test_a_record_at_half_the_time_step_is_fitted_at_the_same_times(tmp_path):
 
 def test_multi_start_keeps_the_start_with_the_lowest_loss(short_record):
     setup, record = short_record
-    result = run_inverse(
+    result = _gradient_fit(
         setup,
         record,
         {"load": 1.6, "beta": 0.6},
         starts=[{"load": 1.05, "beta": 1.0}, {"load": 0.5, "beta": 1.2}],
         start_steps=1,
         steps=2,
-        gauss_newton_steps=0,
-        covariance=False,
     )
     losses = result["start_losses"]
     assert len(losses) == 3 and result["start_index"] == int(np.argmin(losses))
@@ -167,14 +163,7 @@ def test_loss_landscape_is_the_fit_loss_and_sensitivities_add_up(short_record):
         setup, record, {"load": [1.0, 1.1, 0.9], "beta": [1.0, 1.0, 1.2]}, batch=2
     )
     assert losses[0] < 1e-20 and losses[1] > 1e-4 and losses[2] > 1e-4
-    result = run_inverse(
-        setup,
-        record,
-        {"load": 1.1, "beta": 1.0},
-        steps=1,
-        gauss_newton_steps=0,
-        covariance=False,
-    )
+    result = _gradient_fit(setup, record, {"load": 1.1, "beta": 1.0}, steps=1)
     assert losses[1] == pytest.approx(result["loss"][0], rel=1e-9)
     factors = {"load": 1.0, "beta": 1.0, "bond_energy": 1.0}
     table = observable_sensitivity(setup, record, factors)

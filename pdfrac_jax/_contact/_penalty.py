@@ -58,27 +58,21 @@ class PenaltyContact(eqx.Module):
     def overlap(self, r, onset):
         return jnp.minimum(r - onset, 0.0)
 
-    def slope(self, potential, r, onset, weight):
-        """(1 - gamma) phi'(r) on pairs in the body (`weight`: (1 - gamma) or 0)."""
-        kappa = self.stiffness.astype(r.dtype)
-        return weight * kappa * potential.curvature_at_zero() * self.overlap(r, onset)
+    def _weighted_curvature(self, potential, gamma, in_body):
+        """(1 - gamma) kappa g''(0) on pairs in the body, 0 elsewhere."""
+        weight = jnp.where(in_body, 1.0 - gamma, 0.0)
+        return weight * self.stiffness.astype(gamma.dtype) * potential.curvature_at_zero()
 
-    def energy(self, potential, r, onset, weight):
+    def slope(self, potential, r, onset, gamma, in_body):
+        """(1 - gamma) phi'(r) on pairs in the body (`in_body`: both nodes in it)."""
+        return self._weighted_curvature(potential, gamma, in_body) * self.overlap(r, onset)
+
+    def energy(self, potential, r, onset, gamma, in_body):
         """(1 - gamma) phi(r) on pairs in the body."""
-        kappa = self.stiffness.astype(r.dtype)
-        return 0.5 * weight * kappa * potential.curvature_at_zero() * self.overlap(r, onset) ** 2
+        return (
+            0.5 * self._weighted_curvature(potential, gamma, in_body) * self.overlap(r, onset) ** 2
+        )
 
     def scaled(self, length) -> "PenaltyContact":
         """The same contact with lengths in units of `length` (kappa has none)."""
         return PenaltyContact(self.radius / length, self.stiffness)
-
-
-def pairs_in_body(lattice, extended: bool) -> list:
-    """Per half offset: both nodes in the material, on the grid or on the extended
-    domain (grid + halo, as `bond_r(..., extended=True)` lays bonds out)."""
-    if not extended:
-        return lattice.bonds_in_body()
-    p = lattice.halo
-    padded = lattice.pad(lattice.material, 2 * p, fill=False)
-    start = padded[lattice.window((0,) * lattice.dim, 0, 2 * p, p)]
-    return [start & padded[lattice.window(o, 0, 2 * p, p)] for o in lattice.offsets]

@@ -53,14 +53,18 @@ def _adjoint_for(setup):
 
 
 class Misfit(eqx.Module):
-    """What a fit compares: the observables, the record's target series and their mean
-    squares, and the steps that observe the record's times."""
+    """What a fit compares: the observables, the record's target series, and the steps
+    that observe the record's times."""
 
     observables: dict
     target: dict
-    scale: dict
     every: int = eqx.field(static=True)
     n_steps: int = eqx.field(static=True)
+
+    @property
+    def scale(self) -> dict:
+        """Each target series' mean square (what its misfit is weighted by)."""
+        return {k: jnp.mean(v**2) for k, v in self.target.items()}
 
     def residuals(self, log_factors, setup, adjoint=None):
         """The misfits, weighted so that their sum of squares is the loss: each series
@@ -72,9 +76,10 @@ class Misfit(eqx.Module):
         pred = observe(
             run, self.observables, every=self.every, n_steps=self.n_steps, adjoint=adjoint
         )
+        scale = self.scale
         return jnp.concatenate(
             [
-                jnp.ravel(pred[k] - self.target[k]) / jnp.sqrt(self.target[k].size * self.scale[k])
+                jnp.ravel(pred[k] - self.target[k]) / jnp.sqrt(self.target[k].size * scale[k])
                 for k in self.target
             ]
         )
@@ -93,8 +98,7 @@ class Misfit(eqx.Module):
                 f"{self.n_steps}; e.g. {example}."
             )
         target = {k: v[: n_steps // self.every + 1] for k, v in self.target.items()}
-        scale = {k: jnp.mean(v**2) for k, v in target.items()}
-        return Misfit(self.observables, target, scale, self.every, n_steps)
+        return Misfit(self.observables, target, self.every, n_steps)
 
 
 def misfit_for(setup, record: str) -> Misfit:
@@ -106,7 +110,6 @@ def misfit_for(setup, record: str) -> Misfit:
     return Misfit(
         observables_for(list(target), setup.simulation.lattice, rec.probe_points),
         target,
-        {k: jnp.mean(v**2) for k, v in target.items()},
         every,
         n_steps,
     )
@@ -127,6 +130,18 @@ def _jacobian(vector, names, setup, misfit):
         return _residuals_of(v, names, setup, misfit)
 
     return residuals(vector), jax.jacfwd(residuals)(vector)
+
+
+def _levenberg_marquardt(vector, names, setup, misfit, steps, out):
+    """`levenberg_marquardt` on `misfit`: Jacobians by forward mode, trials by forward runs."""
+    names = tuple(names)
+    return levenberg_marquardt(
+        vector,
+        lambda v: _jacobian(v, names, setup, misfit),
+        lambda v: _residuals_at(v, names, setup, misfit),
+        steps,
+        out,
+    )
 
 
 @eqx.filter_jit
@@ -284,25 +299,15 @@ def run_inverse(
     vector = jnp.stack([theta[k] for k in names])
     result = dict(iterations=steps, start_losses=start_losses, start_index=kept, gauss_newton=None)
     for part in shorter:
-        vector, _, _, losses = levenberg_marquardt(
-            vector,
-            lambda v, m=part: _jacobian(v, tuple(names), setup, m),
-            lambda v, m=part: _residuals_at(v, tuple(names), setup, m),
-            window_steps,
-            out,
-        )
+        vector, _, _, losses = _levenberg_marquardt(vector, names, setup, part, window_steps, out)
         result.setdefault("windows", []).append(
             dict(n_steps=part.n_steps, loss=losses, factors=jnp.exp(vector))
         )
         if out is not None:
             out(f"  window of {part.n_steps} steps: loss {losses[0]:.3e} -> {losses[-1]:.3e}")
     if covariance or gauss_newton_steps:
-        vector, residuals, jac, losses = levenberg_marquardt(
-            vector,
-            lambda v: _jacobian(v, tuple(names), setup, misfit),
-            lambda v: _residuals_at(v, tuple(names), setup, misfit),
-            gauss_newton_steps,
-            out,
+        vector, residuals, jac, losses = _levenberg_marquardt(
+            vector, names, setup, misfit, gauss_newton_steps, out
         )
         history.extend(losses if not history else losses[1:])
         if out is not None and gauss_newton_steps:
