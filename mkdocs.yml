@@ -39,7 +39,8 @@ nav:
       - Writing a scene: scenes.md
       - Every scene key: scene-keys.md
       - Held, pushed and struck: conditions.md
-      - Contact: contact.md
+      - Contact and impactors: contact.md
+      - Equilibrium, quasi-static loading: quasi-static.md
   - Running:
       - Command line: cli.md
       - Python: python.md

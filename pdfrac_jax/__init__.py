@@ -17,6 +17,7 @@ from ._adjoint import ReversibleAdjoint as ReversibleAdjoint
 from ._conditions import NoFailRegion as NoFailRegion
 from ._conditions import PrescribedMotion as PrescribedMotion
 from ._contact import PenaltyContact as PenaltyContact
+from ._contact import RigidDisc as RigidDisc
 from ._degradation import AbstractDegradation as AbstractDegradation
 from ._degradation import InstantBreak as InstantBreak
 from ._degradation import MaxStrainDegradation as MaxStrainDegradation
@@ -70,6 +71,10 @@ from ._potential import ExponentialPotential as ExponentialPotential
 from ._runfile import read_run as read_run
 from ._stability import stable_time_step as stable_time_step
 from ._state import State as State
+from ._static import Equilibrium as Equilibrium
+from ._static import QuasiStatic as QuasiStatic
+from ._static import equilibrium as equilibrium
+from ._static import quasi_static as quasi_static
 from ._stepper import Simulation as Simulation
 from ._stepper import advance as advance
 from ._stepper import energies as energies

@@ -72,10 +72,10 @@ def run_pieces(setup: Setup, *, steps: int = 20, repeats: int = 7) -> list[dict]
     if sim.track_energy:
         variants.append((sim, setup.state))
     contact = sim.model.contact is not None
-    conditions = bool(sim.motions) or sim.no_fail is not None or contact
+    conditions = bool(sim.motions or sim.impactors) or sim.no_fail is not None or contact
     if conditions:  # the same step without the conditions, timed in the same alternation
         model = dataclasses.replace(sim.model, contact=None)
-        bare = dataclasses.replace(sim, motions=(), no_fail=None, model=model)
+        bare = dataclasses.replace(sim, motions=(), no_fail=None, model=model, impactors=())
         variants.append((bare, setup.state))
     ms = _ms_per_step(variants, steps, repeats)
     rows.append(
@@ -112,6 +112,7 @@ def run_pieces(setup: Setup, *, steps: int = 20, repeats: int = 7) -> list[dict]
         parts = [f"{len(sim.motions)} prescribed motion(s)"] if sim.motions else []
         parts += ["no-fail bonds"] if sim.no_fail is not None else []
         parts += ["contact"] if contact else []
+        parts += [f"{len(sim.impactors)} impactor(s)"] if sim.impactors else []
         rows.append(
             dict(
                 piece="conditions",

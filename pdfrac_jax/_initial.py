@@ -8,6 +8,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from ._conditions import hold_bonds, hold_start, protected_bonds
+from ._contact import impactor_start
 from ._jit import dispatch_jit
 from ._loads import body_force
 from ._model import bond_gamma, bond_r, force_density
@@ -84,7 +85,12 @@ def _initial_state(sim: Simulation, u, v) -> State:
     history = None if history0 is None else jnp.stack(history)
     gamma = bond_gamma(model, lattice, intact, history)
     b0 = body_force(sim.loads, jnp.zeros((), dtype), u)
-    a = jnp.where(mask, (force_density(model, lattice, r, gamma) + b0) / model.density, 0.0)
+    force = force_density(model, lattice, r, gamma)
+    discs = (None,) * 3
+    if sim.impactors:
+        discs, density = impactor_start(sim, u)
+        force = force + density
+    a = jnp.where(mask, (force + b0) / model.density, 0.0)
     state = State(
         u=u,
         v=v,
@@ -99,6 +105,9 @@ def _initial_state(sim: Simulation, u, v) -> State:
         pending_damage_energy=jnp.zeros(lattice.shape, dtype),
         reference_energy=jnp.zeros((), dtype),
         nonfinite_step=jnp.asarray(-1, jnp.int32),
+        impactor_displacement=discs[0],
+        impactor_velocity=discs[1],
+        impactor_force=discs[2],
     )
     e = energies(sim, state)
     return eqx.tree_at(lambda s: s.reference_energy, state, e["kinetic"] + e["elastic"])

@@ -125,6 +125,17 @@ def condition_lines(setup: Setup) -> list[str]:
             f"({float(contact.radius / sim.lattice.spacing):.3g} h), stiffness "
             f"{float(contact.stiffness):.3g} g''(0)"
         )
+    for d in sim.impactors:
+        mass = "keeps its velocity" if d.mass is None else f"mass {float(d.mass):.4g} kg/m"
+        lines.append(
+            f"impactor {d.name!r}: disc of radius {float(d.radius):.4g} m at "
+            f"{_rounded(d.start)} m, velocity {_rounded(d.start_velocity)} "
+            f"m/s, {mass}, penalty {float(d.stiffness):.4g} N/m^4"
+        )
     if scene is not None and scene.initial.parts:
         lines.append(f"initial parts: {len(scene.initial.parts)} region(s) with own velocity")
     return lines
+
+
+def _rounded(vector) -> list[float]:
+    return [float(f"{x:.4g}") for x in np.asarray(vector).tolist()]

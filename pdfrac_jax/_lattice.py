@@ -98,6 +98,14 @@ class Lattice(eqx.Module):
         h = float(self.spacing)
         return [o + (np.arange(n) + 0.5) * h for o, n in zip(self.origin, self.shape, strict=True)]
 
+    def positions(self, dtype) -> Float[Array, "dim *grid"]:
+        """The nodes' reference positions (m) [d, *grid], traceable (the spacing may be)."""
+        axes = [
+            o + (jnp.arange(n, dtype=dtype) + 0.5) * self.spacing.astype(dtype)
+            for o, n in zip(self.origin, self.shape, strict=True)
+        ]
+        return jnp.stack(jnp.meshgrid(*axes, indexing="ij"))
+
     def node_points(self) -> np.ndarray:
         """Node coordinates [*grid, d] (m)."""
         return np.stack(np.meshgrid(*self.coordinates(), indexing="ij"), axis=-1)

@@ -17,6 +17,9 @@ class State(eqx.Module):
     the totals, so the step itself needs no reduction); reference_energy: K + E + D at
     t = 0; nonfinite_step: -1, or the step at which the state was found non-finite
     (`advance` checks at the end of each call; `solve` then locates the first bad step).
+    impactor_displacement (m, of each rigid impactor's centre from its start),
+    impactor_velocity (m/s), impactor_force (what it exerts on the body, N/m in 2D):
+    [n_impactors, d], or None without impactors.
     """
 
     u: Float[Array, "dim *grid"]
@@ -32,3 +35,6 @@ class State(eqx.Module):
     pending_damage_energy: Float[Array, "*grid"]
     reference_energy: Float[Array, ""]
     nonfinite_step: Int[Array, ""]
+    impactor_displacement: Float[Array, "impactors dim"] | None = None
+    impactor_velocity: Float[Array, "impactors dim"] | None = None
+    impactor_force: Float[Array, "impactors dim"] | None = None

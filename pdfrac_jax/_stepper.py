@@ -13,6 +13,7 @@ from ._conditions import (
     hold_positions,
     hold_velocities,
 )
+from ._contact import RigidDisc, finish_strike, impactor_energies, strike
 from ._errors import SceneError
 from ._jit import dispatch_jit
 from ._lattice import Lattice
@@ -45,7 +46,8 @@ class Simulation(eqx.Module):
     motions: prescribed displacements and velocities of regions (`PrescribedMotion`;
     where they enter the step: `pdfrac_jax._conditions._motion`), their work part of
     the external work; no_fail: the nodes whose bonds never degrade (`NoFailRegion`), or
-    None. A scene without them compiles the step it always had.
+    None; impactors: rigid discs in contact with the body (`RigidDisc`, their state in
+    the State's impactor fields). A scene without them compiles the step it always had.
     """
 
     model: Model
@@ -56,12 +58,14 @@ class Simulation(eqx.Module):
     frame_velocity: Float[Array, " dim"] | None = eqx.field(default=None, kw_only=True)
     motions: tuple[PrescribedMotion, ...] = eqx.field(default=(), kw_only=True)
     no_fail: NoFailRegion | None = eqx.field(default=None, kw_only=True)
+    impactors: tuple[RigidDisc, ...] = eqx.field(default=(), kw_only=True)
 
     def __check_init__(self):
-        if self.motions and self.frame_velocity is not None:
+        if (self.motions or self.impactors) and self.frame_velocity is not None:
+            what = "prescribed motion" if self.motions else "an impactor"
             raise SceneError(
                 "initial.velocity (a uniform velocity: the frame the state moves in) cannot "
-                "be combined with prescribed motion; give the moving part its velocity with "
+                f"be combined with {what}; give the moving part its velocity with "
                 "[[initial.parts]] or a velocity condition instead."
             )
 
@@ -96,8 +100,12 @@ def step(sim: Simulation, state: State) -> State:
     # time = step x dt, not a running sum: float32 sums drift (99.99984 us after 210 steps
     # of a 100 us run), a product is off by one rounding.
     t_new = (state.step + 1).astype(dt.dtype) * dt
+    if sim.impactors:  # the discs drift with the body, their contact joins the force
+        position, half, density, forces = strike(sim, state, u)
+        force = force + density
     a, v = kick(sim, state.u, v_half, force, state.time, t_new)
-    return finish_step(sim, state, (u, v, a), du, (intact, history), released, t_new)
+    new = finish_step(sim, state, (u, v, a), du, (intact, history), released, t_new)
+    return finish_strike(sim, state, new, position, half, forces) if sim.impactors else new
 
 
 def finish_step(sim: Simulation, state: State, fields, du, bonds, released, t_new) -> State:
@@ -232,9 +240,8 @@ def _is_finite(state: State):
 def fold(state: State) -> State:
     """Sum the pending per-node energy contributions into the totals and check finiteness.
 
-    One reduction per field per call instead of per step. A NaN or inf in u or v makes
-    its sum non-finite (and, once there, stays: u' = u + dt v_half); the step at which
-    it was found is recorded in nonfinite_step.
+    One reduction per field per call instead of per step. A NaN or inf in u or v makes its
+    sum non-finite (and stays: u' = u + dt v_half); nonfinite_step records the step.
     """
     nonfinite_step = jnp.where(
         (state.nonfinite_step < 0) & ~_is_finite(state), state.step, state.nonfinite_step
@@ -317,6 +324,8 @@ def energies(sim: Simulation, state: State) -> dict[str, Float[Array, ""]]:
     """
     K = kinetic_energy(sim, state)
     E = elastic_energy(sim.model, sim.lattice, state.u, state.intact, state.history)
+    if sim.impactors:  # the discs' kinetic energy and their contact's
+        K, E = (x + y for x, y in zip((K, E), impactor_energies(sim, state), strict=True))
     D = state.damage_energy + jnp.sum(state.pending_damage_energy)
     W = state.external_work + jnp.sum(state.pending_external_work)
     return dict(

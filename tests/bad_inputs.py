@@ -146,12 +146,12 @@ SCENE_CASES += [
     (
         "two motions with one name",
         {"motion": _motion(name="grip") + _motion(name="grip", components=["x"])},
-        r"motion.name = 'grip' is given to 2 motions",
+        r"motion.name / impactor.name = 'grip' is given 2 times",
     ),
     (
         'a name that an unnamed motion takes ("motion1")',
         {"motion": _motion(name="motion1") + _motion(components=["x"])},
-        r"motion.name = 'motion1' is given to 2 motions",
+        r"motion.name / impactor.name = 'motion1' is given 2 times",
     ),
     (
         "motion with a uniform initial velocity",

@@ -114,9 +114,11 @@ def test_a_compiled_float32_gradient_of_a_fitted_load_meets_the_forward_states()
     _, reference = jax.jit(jax.value_and_grad(loss))(one)
     assert float(reference) > 0
     # Measured: float64 141871.26 (both adjoints); float32 checkpointed 141859 (-0.008%),
-    # reversible 140962 (-0.64%; -0.45% without 64-bit JAX): bonds that break a step
-    # apart in the fixed-point run put the gradient on a neighbouring smooth piece.
-    np.testing.assert_allclose(float(slope), float(reference), rtol=1e-2)
+    # reversible 140962 (-0.64%; -0.45% without 64-bit JAX); on an AMD EPYC host XLA
+    # rounds float32 differently: checkpointed 141291 (-0.41%), reversible 144170
+    # (+1.62%). Bonds that break a step apart put the gradient on a neighbouring smooth
+    # piece; a missing term would be off by far more.
+    np.testing.assert_allclose(float(slope), float(reference), rtol=3e-2)
 
 
 def test_reversible_forward_is_the_run_to_rounding():

@@ -30,8 +30,10 @@ def long_run(tmp_path_factory):
     scene.write_text(LONG)
     cache = str(tmp / "xla")
     ref = tmp / "reference.h5"
+    start = time.perf_counter()
     subprocess.run(pdfrac_command("run", str(scene), "-o", str(ref), cache=cache), check=True)
-    return dict(tmp=tmp, scene=scene, cache=cache, reference=ref)
+    wall = time.perf_counter() - start  # for kills that land mid-run on a slow machine too
+    return dict(tmp=tmp, scene=scene, cache=cache, reference=ref, wall=wall)
 
 
 def test_kill_at_random_moments_then_resume_is_bit_identical(long_run, tmp_path):
@@ -53,7 +55,11 @@ def test_kill_at_random_moments_then_resume_is_bit_identical(long_run, tmp_path)
         if attempt < kills:
             if attempt == 0:
                 wait_for(out)
-            delay = rng.uniform(0.0, 0.8) if attempt == 0 else rng.uniform(1.5, 4.0)
+            # A resumed run starts the process again (imports, the cached compile): the
+            # later kills fall at 40-95% of the reference run's wall time (1.5-4 s on the
+            # machine this was written on, twice that on a slower one).
+            late = rng.uniform(0.4, 0.95) * long_run["wall"]
+            delay = rng.uniform(0.0, 0.8) if attempt == 0 else late
             delays.append(round(delay, 3))
             time.sleep(delay)
             proc.send_signal(signal.SIGKILL)

@@ -67,6 +67,11 @@ def check_reversible(sim: Simulation, observables) -> Simulation:
         )
     if sim.lattice.shard_axis is not None:
         raise SceneError("ReversibleAdjoint: a grid split over devices is not supported.")
+    if sim.impactors:
+        raise SceneError(
+            "ReversibleAdjoint: rigid impactors are not run backwards yet; observe a scene "
+            "with [[impactor]] with the default (checkpointed) adjoint."
+        )
     if sim.model.contact is not None:
         raise SceneError(
             "ReversibleAdjoint: its hand-written bond pass has no contact term yet; observe "

@@ -8,8 +8,10 @@ from ._motion import add_reaction_work as add_reaction_work
 from ._motion import check_overlaps as check_overlaps
 from ._motion import hold_positions as hold_positions
 from ._motion import hold_start as hold_start
+from ._motion import hold_static as hold_static
 from ._motion import hold_velocities as hold_velocities
 from ._motion import reactions as reactions
+from ._motion import static_reactions as static_reactions
 from ._no_fail import NoFailRegion as NoFailRegion
 from ._no_fail import hold_bonds as hold_bonds
 from ._no_fail import hold_bonds_on_box as hold_bonds_on_box

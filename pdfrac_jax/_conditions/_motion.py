@@ -254,7 +254,8 @@ def reactions(sim, state) -> dict[str, Array]:
     """Per condition, the force it exerts on the body and the mean displacement of its
     nodes: {"force": [n_motions, d] (N/m in 2D, N in 3D), "displacement": [n_motions,
     d] (m)}; zero in the components a condition does not hold, and the force zero once
-    it is released."""
+    it is released. Rigid impactors follow the motions: their force on the body and the
+    displacement of their centre."""
     dim = sim.lattice.dim
     rho = sim.model.density
     volume = sim.lattice.node_volume()
@@ -276,7 +277,33 @@ def reactions(sim, state) -> dict[str, Array]:
         displacements.append(
             jnp.stack([jnp.sum(jnp.where(m.mask, u[c][w], 0.0)) / count for c in range(dim)])
         )
+    for i in range(len(sim.impactors)):  # then each rigid impactor's, its centre's
+        forces.append(state.impactor_force[i].astype(dtype))
+        displacements.append(state.impactor_displacement[i].astype(dtype))
     return dict(force=jnp.stack(forces), displacement=jnp.stack(displacements))
+
+
+def hold_static(motions, material, u, t):
+    """(u with the held dofs at their displacement conditions' values U(t), the mask of
+    the free dofs [d, *grid]: material and not held) for an equilibrium at time t."""
+    free = jnp.broadcast_to(material, u.shape).astype(u.dtype)
+    free = _hold_each(motions, free, t, lambda m, row, c: jnp.zeros((), u.dtype))
+    u = _hold_each(motions, u, t, lambda m, row, c: m.value(row, t))
+    return jnp.where(free > 0, u, jnp.where(material, u, 0.0)), free > 0
+
+
+def static_reactions(motions, volume, force, t) -> Array:
+    """Per displacement condition, the force it exerts on the body at equilibrium: minus
+    the internal and body forces on its held dofs (force: their density, [d, *grid]),
+    [n_motions, d] (N/m in 2D)."""
+    rows = []
+    for m in motions:
+        held = _held(m, t).astype(force.dtype)
+        total = [jnp.zeros((), force.dtype)] * force.shape[0]
+        for c in m.components:
+            total[c] = -volume * jnp.sum(held * force[c][window(m.box)])
+        rows.append(jnp.stack(total))
+    return jnp.stack(rows)
 
 
 def check_overlaps(motions, names=None) -> None:

@@ -16,7 +16,7 @@ def _frame(sim: Simulation, state: State, fields: tuple[str, ...], with_energies
             sim.model, sim.lattice, state.intact, state.history
         )
         out["energies"] = e
-        if sim.motions:  # the reactions are saved with the energies
+        if sim.motions or sim.impactors:  # the reactions are saved with the energies
             out["reactions"] = reactions(sim, state)
     return out
 

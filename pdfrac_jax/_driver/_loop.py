@@ -224,7 +224,7 @@ def run_chunks(
     if saveat.energies and frames:
         energy = {k: np.asarray([f["energies"][k] for f in frames]) for k in ENERGY_NAMES}
     reactions = {}
-    if sim.motions and saveat.energies and frames:
+    if (sim.motions or sim.impactors) and saveat.energies and frames:
         table = {
             key: np.stack([f["reactions"][key] for f in frames])
             for key in ("force", "displacement")

@@ -16,7 +16,7 @@ class Solution(eqx.Module):
     wall_time: the whole solve (s); compile_time: the calls that compiled a new scan
     length (the steps themselves then run queued); ms_per_step: completion-to-completion
     time per step of the other chunks (steady state, including the saved frames' compute).
-    reactions: with prescribed motion, {name: {"force": [n_frames, d] (N/m in 2D),
+    reactions: with prescribed motion or impactors, {name: {"force": [n_frames, d] (N/m in 2D),
     "displacement": [n_frames, d] (m), "kind", "components"}} at the frames with
     energies (as `RunData.reactions`).
     """

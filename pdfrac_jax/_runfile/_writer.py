@@ -221,11 +221,14 @@ REACTION_UNITS = {"force": "N/m", "displacement": "m"}  # 2D: force per unit thi
 
 def reaction_labels(sim) -> dict[str, list[str]]:
     """The attributes that name the reactions' motion axis: {"names", "kinds",
-    "components"} (held axes as "xy"), one entry per prescribed motion."""
+    "components"} (held axes as "xy"), one entry per prescribed motion, then one per
+    rigid impactor (kind "impactor")."""
+    discs = sim.impactors
     return dict(
-        names=[m.name for m in sim.motions],
-        kinds=[m.kind for m in sim.motions],
-        components=["".join(AXES[c] for c in m.components) for m in sim.motions],
+        names=[m.name for m in sim.motions] + [d.name for d in discs],
+        kinds=[m.kind for m in sim.motions] + ["impactor"] * len(discs),
+        components=["".join(AXES[c] for c in m.components) for m in sim.motions]
+        + ["".join(AXES[: sim.lattice.dim])] * len(discs),
     )
 
 
@@ -251,8 +254,9 @@ def _condition_layout(f, conditions: dict, frame_shapes: dict) -> None:
     for attr, labels in conditions["motions"].items():
         g.attrs[attr] = labels
     g.attrs["description"] = (
-        "force: what each prescribed motion exerts on the body (N/m, per unit thickness); "
-        "displacement: the mean displacement of its nodes (m); [frame, motion, axis]"
+        "force: what each prescribed motion or impactor exerts on the body (N/m, per unit "
+        "thickness); displacement: the mean displacement of its nodes, or of the "
+        "impactor's centre (m); [frame, motion, axis]"
     )
     for key, shape in frame_shapes["reactions"].items():
         new_series(f, f"reactions/{key}", shape.dtype, REACTION_UNITS[key], shape.shape)

@@ -112,6 +112,8 @@ def advance_sharded(sim: Simulation, state: State, n_steps: int, mesh) -> State:
     """`advance` with the grid split along x over `mesh` (see `grid_mesh`): n_steps
     velocity-Verlet steps in one shard_map'ped scan, then `fold` (the sums) over the
     whole grid."""
+    if sim.impactors:  # their forces are sums over the whole grid, not per slab
+        raise SceneError("a grid split over devices: rigid impactors are not supported yet.")
     shape = sim.lattice.shape
     n = mesh.devices.size
     # Conditions kept on their boxes become whole-grid arrays, so that each slab holds

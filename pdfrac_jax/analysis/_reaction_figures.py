@@ -24,7 +24,7 @@ def plot_reactions(run, plt, save) -> None:
     ax.set(
         xlabel="t (us)",
         ylabel="reaction force (kN per m of thickness)",
-        title="force each prescribed motion exerts on the body",
+        title="force each prescribed motion or impactor exerts on the body",
     )
     ax2.set(
         xlabel="mean displacement of the held nodes (mm)",

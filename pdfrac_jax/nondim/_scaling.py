@@ -59,6 +59,7 @@ def _convert(sim: Simulation, s: Scales, forward: bool) -> Simulation:
         frame_velocity=None if V is None else V * T0 / L,
         motions=tuple(m.scaled(L, T0) for m in sim.motions),
         no_fail=sim.no_fail,
+        impactors=tuple(d.scaled(L, T0, G) for d in sim.impactors),
     )
 
 
@@ -99,6 +100,9 @@ def _scale_state(state: State, sim: Simulation, L, T0, G) -> State:
             st.pending_damage_energy,
             st.reference_energy,
             st.history,
+            st.impactor_displacement,
+            st.impactor_velocity,
+            st.impactor_force,
         ),
         state,
         (
@@ -112,6 +116,18 @@ def _scale_state(state: State, sim: Simulation, L, T0, G) -> State:
             state.pending_damage_energy * energy,
             state.reference_energy * energy,
             history,
+            *_scale_impactors(state, L, T0, G),
         ),
         is_leaf=lambda x: x is None,
+    )
+
+
+def _scale_impactors(state: State, L, T0, G):
+    """The impactors' displacement, velocity and force on the body (N/m: as G)."""
+    if state.impactor_displacement is None:
+        return None, None, None
+    return (
+        state.impactor_displacement / L,
+        state.impactor_velocity * T0 / L,
+        state.impactor_force / G,
     )

@@ -9,6 +9,7 @@ from ._builtin import DEFAULT_SCENE as DEFAULT_SCENE
 from ._builtin import builtin_scene_text as builtin_scene_text
 from ._builtin import load_scene as load_scene
 from ._condition_specs import ContactSpec as ContactSpec
+from ._condition_specs import ImpactorSpec as ImpactorSpec
 from ._condition_specs import MotionSpec as MotionSpec
 from ._condition_specs import NoFailSpec as NoFailSpec
 from ._condition_specs import TractionSpec as TractionSpec

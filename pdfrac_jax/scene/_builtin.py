@@ -6,7 +6,7 @@ from .._errors import SceneError
 from ._scene import Scene
 from ._schema import _did_you_mean
 
-BUILTIN_SCENES = ("paper_branching", "paper_straight", "paper_held", "small")
+BUILTIN_SCENES = ("paper_branching", "paper_straight", "paper_held", "small", "cylinder_drop")
 DEFAULT_SCENE = "paper_branching"
 
 

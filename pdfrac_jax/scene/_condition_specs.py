@@ -108,6 +108,23 @@ def motion_names(specs) -> list[str]:
     return [spec.name or f"motion{i}" for i, spec in enumerate(specs)]
 
 
+def reaction_names(motions, impactors) -> list[str]:
+    """The names of the reactions' rows: the motions', then the impactors' (their own,
+    or impactor<i>)."""
+    return motion_names(motions) + [s.name or f"impactor{i}" for i, s in enumerate(impactors)]
+
+
+def check_reaction_names(motions, impactors) -> None:
+    """Each row of the reactions is saved under its name: two alike are refused."""
+    names = reaction_names(motions, impactors)
+    for name in names:
+        require(
+            names.count(name) == 1,
+            f"motion.name / impactor.name = {name!r} is given {names.count(name)} times; "
+            "each reaction is saved under its name: make them unique.",
+        )
+
+
 class TractionSpec(Spec):
     """A traction `traction` (N/m^2, a vector) on the part of the body's boundary inside
     `region` whose outward normal is `normal` ("+x", "-x", "+y", "-y"), times a time
@@ -162,4 +179,39 @@ class ContactSpec(Spec):
             0 < self.stiffness <= 1,
             f"contact.stiffness = {self.stiffness!r} must lie in (0, 1] (a fraction of the "
             "bond stiffness g''(0); above 1 the stability limit no longer holds).",
+        )
+
+
+class ImpactorSpec(Spec):
+    """A rigid disc that strikes the body (`RigidDisc`): centre (m) and velocity (m/s) at
+    t = 0, radius (m); mass (kg/m, per unit thickness; omit it for a disc that keeps its
+    velocity whatever the force); stiffness: its penalty spring over the lattice's
+    largest stiffness rho omega_max^2 (the stability limit drops by sqrt(1 + stiffness)).
+    `name` labels its row of the run file's reactions."""
+
+    section = "impactor"
+    center: tuple[float, ...]
+    radius: float
+    velocity: tuple[float, ...]
+    mass: float | None = None
+    stiffness: float = 0.25
+    name: str = ""
+
+    def validate(self):
+        require(
+            len(self.center) == len(self.velocity)
+            and bool(np.all(np.isfinite([*self.center, *self.velocity]))),
+            f"impactor.center = {list(self.center)} and velocity = {list(self.velocity)} "
+            "need one finite number per axis (m, m/s).",
+        )
+        require(self.radius > 0, f"impactor.radius = {self.radius!r} must be positive (m).")
+        require(
+            self.mass is None or self.mass > 0,
+            f"impactor.mass = {self.mass!r} must be positive (kg/m); omit it for a disc that "
+            "keeps its velocity.",
+        )
+        require(
+            0 < self.stiffness <= 4,
+            f"impactor.stiffness = {self.stiffness!r} must lie in (0, 4] (a fraction of the "
+            "lattice's largest stiffness; the time step shrinks by sqrt(1 + stiffness)).",
         )

@@ -10,8 +10,9 @@ from .._conditions import (
     check_overlaps,
     traction_field,
 )
+from .._contact import PenaltyContact, RigidDisc
 from .._loads import BodyForce
-from ._condition_specs import motion_names
+from ._condition_specs import motion_names, reaction_names
 from ._specs import require
 
 
@@ -92,3 +93,44 @@ def part_velocities(initial, points, material) -> np.ndarray:
         for c in range(dim):
             v0[c][inside] = part.velocity[c] - frame[c]
     return v0
+
+
+def build_impactors(specs, motion_specs, points, material, model, dt_limit, dtype):
+    """The [[impactor]] discs (`RigidDisc`); a disc that already covers a node of the
+    body at t = 0 is refused (it would start with a jump of force)."""
+    dim = points.shape[-1]
+    names = reaction_names(motion_specs, specs)[len(motion_specs) :]
+    # the lattice's largest stiffness rho omega_max^2, of which each disc's is a fraction
+    largest = float(model.density) * (2.0 / dt_limit) ** 2
+    discs = []
+    for i, spec in enumerate(specs):
+        require(
+            len(spec.center) == dim,
+            f"impactor[{i}].center = {list(spec.center)} needs {dim} components (m).",
+        )
+        distance = np.linalg.norm(points[material] - np.asarray(spec.center), axis=-1)
+        require(
+            bool(distance.min() > spec.radius),
+            f"impactor[{i}] covers {int((distance <= spec.radius).sum())} node(s) of the body "
+            f"at t = 0 (nearest at {distance.min():.4g} m from its centre, radius "
+            f"{spec.radius:.4g} m): move its centre away or shrink its radius.",
+        )
+        discs.append(
+            RigidDisc(
+                jnp.asarray(spec.center, dtype),
+                jnp.asarray(spec.velocity, dtype),
+                jnp.asarray(spec.radius, dtype),
+                jnp.asarray(spec.stiffness * largest, dtype),
+                None if spec.mass is None else jnp.asarray(spec.mass, dtype),
+                name=names[i],
+            )
+        )
+    return tuple(discs)
+
+
+def build_contact(spec, spacing: float, dtype) -> PenaltyContact | None:
+    """The [contact] penalty (`PenaltyContact`), or None without the table."""
+    if spec is None:
+        return None
+    radius = spacing if spec.radius is None else spec.radius
+    return PenaltyContact(jnp.asarray(radius, dtype), jnp.asarray(spec.stiffness, dtype))

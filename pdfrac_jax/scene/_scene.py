@@ -10,7 +10,7 @@ import numpy as np
 import tomli_w
 
 from .._closed_form import bond_energy_for, bond_stiffness_for, check_poisson
-from .._contact import PenaltyContact
+from .._contact import stability_limit
 from .._driver import SaveAt, Setup
 from .._errors import SceneError
 from .._geometry import Segment
@@ -20,8 +20,17 @@ from .._loads import BodyForce
 from .._model import Model
 from .._stability import stable_time_step
 from .._stepper import Simulation
-from ._condition_specs import ContactSpec, MotionSpec, NoFailSpec, TractionSpec, motion_names
+from ._condition_specs import (
+    ContactSpec,
+    ImpactorSpec,
+    MotionSpec,
+    NoFailSpec,
+    TractionSpec,
+    check_reaction_names,
+)
 from ._conditions_build import (
+    build_contact,
+    build_impactors,
     build_motions,
     build_no_fail,
     build_tractions,
@@ -62,6 +71,7 @@ class Scene(Spec):
     traction: tuple[TractionSpec, ...] = ()
     no_fail: tuple[NoFailSpec, ...] = ()
     contact: ContactSpec | None = None
+    impactor: tuple[ImpactorSpec, ...] = ()
     initial: InitialSpec = InitialSpec()
     output: OutputSpec = OutputSpec()
     precision: str = "float32"
@@ -102,13 +112,7 @@ class Scene(Spec):
             )
         for i, motion in enumerate(self.motion):
             motion.check_dimension(shape.dimension, f"motion[{i}]")
-        names = motion_names(self.motion)
-        for name in names:
-            require(
-                names.count(name) == 1,
-                f"motion.name = {name!r} is given to {names.count(name)} motions; each "
-                "motion's reaction is saved under its name: make them unique.",
-            )
+        check_reaction_names(self.motion, self.impactor)
         for i, traction in enumerate(self.traction):
             require(
                 len(traction.traction) == shape.dimension,
@@ -182,15 +186,8 @@ class Scene(Spec):
             density=jnp.asarray(self.material.density, dtype),
             influence=influence,
             degradation=m.build_degradation(),
-            contact=self._contact(dtype),
+            contact=build_contact(self.contact, self.grid.spacing, dtype),
         )
-
-    def _contact(self, dtype) -> PenaltyContact | None:
-        c = self.contact
-        if c is None:
-            return None
-        radius = self.grid.spacing if c.radius is None else c.radius
-        return PenaltyContact(jnp.asarray(radius, dtype), jnp.asarray(c.stiffness, dtype))
 
     def _requested_times(self) -> list[float]:
         """The end and every save time or period the scene asks for (s)."""
@@ -288,6 +285,11 @@ class Scene(Spec):
         )
         model = self._model(lattice.dim, dtype)
         dt_limit = float(stable_time_step(model, lattice))
+        points, material = lattice.node_points(), np.asarray(lattice.material)
+        impactors = build_impactors(
+            self.impactor, self.motion, points, material, model, dt_limit, dtype
+        )
+        dt_limit = stability_limit(dt_limit, impactors, model.density)
         dt = self._time_step(dt_limit)
         n_steps = int(np.ceil(self.time.end / dt - 1e-9))
         require(
@@ -296,8 +298,6 @@ class Scene(Spec):
             "the run would take no step; give time.end >= dt.",
         )
         check_counts(self, dt, n_steps)  # before any save schedule is built
-        points = lattice.node_points()
-        material = np.asarray(lattice.material)
         loads = []
         for spec in self.load:
             inside = region_nodes(spec.region, points, material, f"load[{len(loads)}]")
@@ -310,10 +310,9 @@ class Scene(Spec):
         no_fail = build_no_fail(self.no_fail, points, material)
         # The energy sums stay in the step whether or not energies are saved: measured,
         # the step without them is slower (XLA fuses the smaller program worse: float32
-        # 3.25 vs 2.88 ms, float64 8.1 vs 5.8 ms on the paper grid), and the energy check,
-        # the one guard against an unstable dt whose growth saturates without a NaN,
-        # needs them. A uniform initial velocity becomes the frame the state moves with
-        # (its strains then keep their digits however far the body travels; Simulation).
+        # 3.25 vs 2.88 ms, float64 8.1 vs 5.8 ms on the paper grid), and the energy check
+        # (the one guard against an unstable dt whose growth saturates) needs them. A
+        # uniform initial velocity becomes the frame the state moves with (Simulation).
         velocity = self.initial.velocity
         sim = Simulation(
             model,
@@ -323,6 +322,7 @@ class Scene(Spec):
             frame_velocity=None if velocity is None else jnp.asarray(velocity, dtype),
             motions=motions,
             no_fail=no_fail,
+            impactors=impactors,
         )
         # Every real parameter in the scene's precision: the laws and time functions keep
         # their scalars weakly typed, which under 64-bit JAX made them float64 in a

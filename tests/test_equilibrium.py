@@ -1,0 +1,150 @@
+"""Static equilibrium and quasi-static loading: a bar in tension has the lattice's
+modulus (less its free edges' softer layer, which vanishes as 1/width), the implicit
+gradient agrees with central differences, a notched bar pulled in load steps rises,
+peaks and parts with its unstable step reported, bad input is refused in one line."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import pdfrac_jax as pf
+from pdfrac_jax import scene as sc
+from pdfrac_jax.calibrate import effective_properties, with_factors
+
+H = 1e-3
+
+
+def _bar(rows, *, pull=1e-5, notch=False, law="elastic", pulled_kind="displacement", ramp=False):
+    """A glass bar 3 x its width long, its left grip held (x; y on its middle row) and
+    its right grip pulled by `pull` in x (ramped over t in [0, 1] with ramp)."""
+    width, grip = rows * H, 3 * H
+    length = 3 * width
+    box = dict(shape="rectangle")
+    pulled = dict(time_function="ramp", duration=1.0) if ramp else {}
+    return pf.Scene(
+        precision="float64",
+        grid=sc.GridSpec(spacing=H, horizon=3 * H),
+        body=sc.BodySpec(shape="rectangle", lower=(0.0, 0.0), upper=(length, width)),
+        material=sc.MaterialSpec(youngs_modulus=72e9, fracture_energy=135.0, density=2440.0),
+        model=sc.ModelSpec(
+            degradation=law, **({"failure_integral": 2e-9} if law == "time_integrated" else {})
+        ),
+        precrack=(sc.PrecrackSpec(start=(length / 2, 0.0), end=(length / 2, width / 4)),)
+        if notch
+        else (),
+        motion=(
+            sc.MotionSpec(
+                name="fixed",
+                region=sc.ShapeSpec(**box, lower=(0.0, 0.0), upper=(grip, width)),
+                kind="displacement",
+                components=("x",),
+                value=(0.0,),
+            ),
+            sc.MotionSpec(
+                name="pin",
+                region=sc.ShapeSpec(
+                    **box, lower=(0.0, 0.5 * width - 0.5 * H), upper=(grip, 0.5 * width + 0.5 * H)
+                ),
+                kind="displacement",
+                components=("y",),
+                value=(0.0,),
+            ),
+            sc.MotionSpec(
+                name="pulled",
+                region=sc.ShapeSpec(**box, lower=(length - grip, 0.0), upper=(length, width)),
+                kind=pulled_kind,
+                components=("x",),
+                value=(pull,),
+                **pulled,
+            ),
+        ),
+        time=sc.TimeSpec(end=1e-6),
+    ).build()
+
+
+def _modulus(setup, eq):
+    sim = setup.simulation
+    x, _ = sim.lattice.coordinates()
+    length, width = x[-1] + 0.5 * H, sim.lattice.shape[1] * H
+    gauges = [int(np.argmin(np.abs(x - f * length))) for f in (1 / 3, 2 / 3)]
+    ux = np.asarray(eq.state.u[0])
+    strain = (ux[gauges[1]].mean() - ux[gauges[0]].mean()) / (x[gauges[1]] - x[gauges[0]])
+    return float(eq.reactions[2, 0]) / width / strain
+
+
+@pytest.mark.slow  # verification: two grids, 10-20 s of compiling each
+def test_a_bar_in_tension_has_the_lattice_modulus():
+    errors = {}
+    for rows in (10, 20):
+        setup = _bar(rows)
+        eq = jax.jit(pf.equilibrium)(setup.simulation, setup.state, 1.0)
+        assert bool(eq.converged) and int(eq.newton_steps) <= 4 and float(eq.residual) < 1e-7
+        # the grips' forces balance
+        np.testing.assert_allclose(eq.reactions[0, 0], -eq.reactions[2, 0], rtol=1e-8)
+        props = effective_properties(setup.simulation.model, H, 3 * H)
+        C = np.asarray(props["tensor"])
+        lattice_E = float(C[0, 0, 0, 0] - C[0, 0, 1, 1] ** 2 / C[1, 1, 1, 1])
+        errors[rows] = _modulus(setup, eq) / lattice_E - 1
+    # Measured -4.61% and -2.32% (and -0.77% at 60 rows): the free edges' softer layer,
+    # 0.46 spacings of the width. Extrapolated in 1 / rows: the lattice's modulus.
+    assert -0.05 < errors[10] < errors[20] < -0.02
+    slope = (errors[10] - errors[20]) / (1 / 10 - 1 / 20)
+    assert abs(errors[20] - slope / 20) < 1e-3
+
+
+@pytest.mark.slow  # the gradient and the value compile apart: 20-40 s
+def test_the_implicit_gradient_matches_central_differences():
+    setup = _bar(10)
+
+    def observed(theta):
+        run = with_factors(setup, {"bond_energy": theta[0], "beta": theta[1]})
+        sim = run.simulation
+        sim = eqx.tree_at(lambda s: s.motions[2].values, sim, sim.motions[2].values * theta[2])
+        eq = pf.equilibrium(sim, run.state, 1.0)
+        # the pulled grip's force and the lateral contraction (nonlinear in theta)
+        return eq.reactions[2, 0] + 1e13 * jnp.sum(eq.state.u[1] ** 2)
+
+    theta = jnp.ones(3)
+    grad = jax.jit(jax.grad(observed))(theta)
+    value = jax.jit(observed)
+    step = 1e-4
+    central = [(value(theta + d) - value(theta - d)) / (2 * step) for d in step * jnp.eye(3)]
+    # measured: 4e-9, 2e-8, 9e-8
+    np.testing.assert_allclose(grad, np.asarray(central), rtol=1e-6)
+
+
+def test_a_notched_bar_pulled_in_load_steps_rises_peaks_and_parts():
+    setup = _bar(10, pull=2e-5, notch=True, law="instant_break", ramp=True)
+    record = pf.quasi_static(setup, np.linspace(0.1, 1.0, 10), save_u=True)
+    force = record.reactions[:, 2, 0]
+    shift = record.displacements[:, 2, 0]
+    np.testing.assert_allclose(shift, 2e-5 * record.times, rtol=1e-9)
+    assert record.fields["u"].shape == (10, 2, 30, 10)
+    peak = int(np.argmax(force))
+    assert 0 < peak < 9 and force[peak] > 1e5  # N/m
+    # linear before any bond breaks (to the potential's own curvature)
+    elastic = force[:peak] / shift[:peak]
+    assert np.ptp(elastic) < 0.05 * elastic.mean()
+    assert force[-1] < 1e-3 * force[peak]  # parted
+    assert record.broken.sum() > 0 and record.unstable.any() and record.converged.all()
+    assert not record.unstable[: np.argmax(record.broken > 0)].any()
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(pulled_kind="velocity"), "kind = 'displacement'"),
+        (dict(law="time_integrated"), "integrates over time"),
+    ],
+)
+def test_what_a_static_solve_cannot_take_is_refused_in_one_line(kwargs, message):
+    setup = _bar(10, **kwargs)
+    with pytest.raises(pf.SceneError, match=message):
+        pf.quasi_static(setup, [1.0])
+
+
+def test_load_times_must_increase():
+    with pytest.raises(pf.SceneError, match="increasing"):
+        pf.quasi_static(_bar(10), [1.0, 0.5])
