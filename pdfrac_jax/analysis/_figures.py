@@ -120,6 +120,12 @@ def write_figures(path: str, out_dir: str, *, contour_times=None, dpi: int = 110
     import matplotlib.pyplot as plt
 
     run = read_run(path)
+    if not len(run.fields.get("damage", ())):
+        raise RunFileError(
+            f"{path!r} holds no damage frames, from which pdfrac figures draws the crack: "
+            'run the scene with "damage" in output.fields (its reactions and energies are '
+            "in the file for pdfrac_jax.read_run)."
+        )
     result = analyse(run)
     hist = result["history"]
     os.makedirs(out_dir, exist_ok=True)
