@@ -159,5 +159,7 @@ def impactor_energies(sim, state):
 def stability_limit(dt_limit, impactors, density):
     """The lattice's Verlet limit dt_limit (s) with the discs' contact springs: each adds
     at most k / rho to a node's omega^2, so the limit is 2 / sqrt((2 / dt_limit)^2 + k / rho)."""
-    stiffest = max((float(disc.stiffness) for disc in impactors), default=0.0)
+    if not impactors:  # as given, to the bit
+        return dt_limit
+    stiffest = max(float(disc.stiffness) for disc in impactors)
     return 2.0 / math.sqrt((2.0 / dt_limit) ** 2 + stiffest / float(density))

@@ -6,6 +6,7 @@ import equinox as eqx
 import numpy as np
 from jaxtyping import Array, Float
 
+from .._contact import stability_limit
 from .._initial import initial_state
 from .._stability import stable_time_step
 from .._state import State
@@ -75,8 +76,10 @@ class Setup(eqx.Module):
             The Setup.
         """
         lattice = simulation.lattice
-        if dt_limit is None:
+        if dt_limit is None:  # the lattice's, with any impactor's penalty spring
             dt_limit = float(stable_time_step(simulation.model, lattice))
+            density = simulation.model.density
+            dt_limit = stability_limit(dt_limit, simulation.impactors, density)
         return cls(
             simulation=simulation,
             state=initial_state(simulation) if state is None else state,
