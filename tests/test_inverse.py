@@ -88,6 +88,7 @@ def test_gauss_newton_covariance_of_a_linear_fit():
     np.testing.assert_allclose(np.abs(weakest), [2**-0.5, 2**-0.5, 0.0], atol=1e-8)
 
 
+@pytest.mark.slow  # verification: a whole job with its Gauss-Newton steps (40-90 s on 2 cores)
 def test_fit_reports_the_gauss_newton_spread(tmp_path):
     setup = _setup()
     record = tmp_path / "record.h5"
@@ -99,6 +100,7 @@ def test_fit_reports_the_gauss_newton_spread(tmp_path):
     assert result["loss"][-1] <= min(result["loss"][:3])
 
 
+@pytest.mark.slow  # verification: a record and a fit at two time steps (40-90 s on 2 cores)
 def test_a_record_at_half_the_time_step_is_fitted_at_the_same_times(tmp_path):
     from pdfrac_jax.calibrate import loss_landscape, observation_steps, read_record
 
@@ -155,6 +157,7 @@ def test_inverse_job_starts_and_overrides_are_checked():
         InverseJob.from_dict({"inverse": base | {"steps": 0, "gauss_newton_steps": 0}})
 
 
+@pytest.mark.slow  # verification: batched landscapes, per-observable fits (40-90 s on 2 cores)
 def test_loss_landscape_is_the_fit_loss_and_sensitivities_add_up(short_record):
     from pdfrac_jax.calibrate import loss_landscape, observable_sensitivity
 
@@ -176,6 +179,7 @@ def test_loss_landscape_is_the_fit_loss_and_sensitivities_add_up(short_record):
     assert probe["bond_energy"] < 0.1 * probe["beta"]
 
 
+@pytest.mark.slow  # verification: two fits compiled apart (40-90 s on 2 cores)
 def test_a_window_is_the_fit_of_the_record_cut_at_its_steps(short_record, tmp_path):
     setup, record = short_record
     start = {"load": 1.1, "beta": 0.95}

@@ -109,9 +109,10 @@ def equilibrium(
         sim: the Simulation (displacement conditions only; `check_static`).
         state: where Newton starts (its u) and the bond state (intact, history).
         time: the load time: the conditions' U(t) and the loads' b(t).
-        rtol: Newton stops once the residual's norm is rtol times the first one's
-            (default 1e-10 in float64, 1e-5 in float32); the conjugate gradients solve
-            each Newton step to 1e-3 of its residual (1e-2 in float32).
+        rtol: Newton stops once the scaled residual's norm (m) is rtol times the
+            larger of its first value and the start's norm (default 1e-10 in float64,
+            1e-5 in float32); the conjugate gradients solve each Newton step to 1e-3
+            of its residual (1e-2 in float32).
         max_steps: Newton steps allowed; krylov_steps: conjugate-gradient iterations
             per step (default 20 x the largest grid side).
 
