@@ -124,6 +124,13 @@ def force_coefficients(model: Model, lattice: Lattice) -> Float[Array, " bonds"]
     return 2.0 * kernel(model, lattice) * lattice.node_volume() / jnp.sqrt(lattice.bond_lengths())
 
 
+def internal_force(model: Model, lattice: Lattice, u, intact, history) -> Float[Array, "dim *grid"]:
+    """The internal force density at u with a given bond state (a plain forward pass)."""
+    return force_density(
+        model, lattice, bond_r(lattice, u), bond_gamma(model, lattice, intact, history)
+    )
+
+
 def bond_divergence(
     lattice: Lattice, mags: list, *, tangent_once: bool = False
 ) -> Float[Array, "dim *grid"]:

@@ -101,11 +101,11 @@ def step(sim: Simulation, state: State) -> State:
     # of a 100 us run), a product is off by one rounding.
     t_new = (state.step + 1).astype(dt.dtype) * dt
     if sim.impactors:  # the discs drift with the body, their contact joins the force
-        position, half, density, forces = strike(sim, state, u)
+        moved, half, density, forces = strike(sim, state, u)
         force = force + density
     a, v = kick(sim, state.u, v_half, force, state.time, t_new)
     new = finish_step(sim, state, (u, v, a), du, (intact, history), released, t_new)
-    return finish_strike(sim, state, new, position, half, forces) if sim.impactors else new
+    return finish_strike(sim, state, new, moved, half, forces) if sim.impactors else new
 
 
 def finish_step(sim: Simulation, state: State, fields, du, bonds, released, t_new) -> State:

@@ -4,15 +4,9 @@ import equinox as eqx
 import jax.numpy as jnp
 
 from .._conditions import hold_velocities
-from .._model import bond_gamma, bond_r, force_density
+from .._model import internal_force
 from .._stepper import kick
 from ._fixed import fixed_step_back, velocity_at
-
-
-def force_at(sim, u, intact, history):
-    """The internal force density at u with a given bond state (a plain forward pass)."""
-    gamma = bond_gamma(sim.model, sim.lattice, intact, history)
-    return force_density(sim.model, sim.lattice, bond_r(sim.lattice, u), gamma)
 
 
 def rebuilt_state(sim, grid, template, n, U, W, intact, history, scalars, U_start):
@@ -20,7 +14,7 @@ def rebuilt_state(sim, grid, template, n, U, W, intact, history, scalars, U_star
     force pass for a and v); held dofs' v as their conditions set it."""
     t_prev = (n - 1).astype(sim.dt.dtype) * sim.dt
     u = grid.real(U)
-    force = force_at(sim, u, intact, history)
+    force = internal_force(sim.model, sim.lattice, u, intact, history)
     a, _ = kick(sim, u, u, force, t_prev, scalars[0])
     v = velocity_at(sim, grid, W, a)
     if sim.motions:  # on held dofs, v needs only U before the step (any a will do)

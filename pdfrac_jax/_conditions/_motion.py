@@ -289,7 +289,7 @@ def hold_static(motions, material, u, t):
     free = jnp.broadcast_to(material, u.shape).astype(u.dtype)
     free = _hold_each(motions, free, t, lambda m, row, c: jnp.zeros((), u.dtype))
     u = _hold_each(motions, u, t, lambda m, row, c: m.value(row, t))
-    return jnp.where(free > 0, u, jnp.where(material, u, 0.0)), free > 0
+    return jnp.where(material, u, 0.0), free > 0
 
 
 def static_reactions(motions, volume, force, t) -> Array:

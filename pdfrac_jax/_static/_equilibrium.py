@@ -8,7 +8,7 @@ place of g'), symmetric, and positive definite while the bonds stay on the conve
 of their potential, which conjugate gradients solve matrix-free. The unknowns are scaled
 to metres (the force density over the lattice's largest stiffness rho omega_max^2, so
 every eigenvalue lies in (0, 1]). Gradients by the implicit function theorem: one more
-conjugate-gradient solve, however many Newton steps (`_implicit`). lineax's CG was tried
+conjugate-gradient solve, however many Newton steps (`_newton`). lineax's CG was tried
 and left: its tolerance is per entry (atol + rtol |b_i|), which a cotangent with zero
 entries (any observable that reads part of the field) never meets.
 """
@@ -21,7 +21,7 @@ from jaxtyping import Array, Bool, Float, Int
 from .._conditions import hold_static, static_reactions
 from .._errors import SceneError
 from .._loads import body_force
-from .._model import bond_gamma, bond_r, force_density
+from .._model import internal_force
 from .._state import State
 from ._newton import KRYLOV_RTOL, conjugate_gradients, newton_krylov, stiffness_scale
 
@@ -57,17 +57,16 @@ def check_static(sim) -> None:
         raise SceneError("equilibrium: contact and impactors are not solved statically yet.")
 
 
-def _internal(sim, u, intact, history):
-    gamma = bond_gamma(sim.model, sim.lattice, intact, history)
-    return force_density(sim.model, sim.lattice, bond_r(sim.lattice, u), gamma)
+def _total_force(sim, u, intact, history, t):
+    """The internal and body force density at u with a given bond state, time t."""
+    return internal_force(sim.model, sim.lattice, u, intact, history) + body_force(sim.loads, t, u)
 
 
 def _residual(u, args):
     """The free dofs' force density over the stiffness scale (m), u - U on the others:
     the held entries of u do not reach the force, so the Jacobian stays symmetric."""
     sim, intact, history, t, held, free, scale = args
-    u = jnp.where(free, u, held)
-    f = _internal(sim, u, intact, history) + body_force(sim.loads, t, u)
+    f = _total_force(sim, jnp.where(free, u, held), intact, history, t)
     return jnp.where(free, -f / scale, u - held)
 
 
@@ -79,12 +78,11 @@ def _predictor(args, u_start, krylov_steps):
     sim, intact, history, t, held, free, scale = args
 
     def scaled_force(u):
-        f = _internal(sim, u, intact, history) + body_force(sim.loads, t, u)
-        return jnp.where(free, -f / scale, 0.0)
+        return jnp.where(free, -_total_force(sim, u, intact, history, t) / scale, 0.0)
 
     jump = jnp.where(free, 0.0, held - u_start)
-    residual, pushed = jax.jvp(scaled_force, (u_start,), (jump,))
-    _, tangent = jax.linearize(scaled_force, u_start)
+    residual, tangent = jax.linearize(scaled_force, u_start)
+    pushed = tangent(jump)
 
     def apply(v):
         return jnp.where(free, tangent(jnp.where(free, v, 0.0)), v)
@@ -132,8 +130,7 @@ def equilibrium(
     start = _predictor(args, jnp.where(lattice.material, state.u, 0.0), krylov_steps)
     value, steps, converged = newton_krylov(_residual, start, args, rtol, max_steps, krylov_steps)
     u = jnp.where(free, value, held)
-    force = _internal(sim, u, state.intact, state.history) + body_force(sim.loads, t, u)
-    force = jnp.where(lattice.material, force, 0.0)
+    force = jnp.where(lattice.material, _total_force(sim, u, state.intact, state.history, t), 0.0)
     on_free = jnp.max(jnp.abs(jnp.where(free, force, 0.0)))
     on_held = jnp.max(jnp.abs(jnp.where(free, 0.0, force)))
     loads = jnp.max(jnp.abs(body_force(sim.loads, t, u)))

@@ -17,13 +17,14 @@ from jax import lax
 KRYLOV_RTOL = {jnp.dtype(jnp.float32): 1e-2, jnp.dtype(jnp.float64): 1e-3}
 
 
-def _norm(x):
+def norm(x):
+    """The Euclidean norm of an array."""
     return jnp.sqrt(jnp.sum(x * x))
 
 
 def conjugate_gradients(apply, b, rtol, max_steps):
     """x with |apply(x) - b| <= rtol |b| (or after max_steps), from x = 0; (x, steps)."""
-    target = rtol * _norm(b)
+    target = rtol * norm(b)
 
     def cond(carry):
         _, _, _, rr, k, going = carry
@@ -53,22 +54,22 @@ def _solve(F, y0, args, rtol, max_steps, krylov_steps):
     """(y, Newton steps, converged): Newton from y0 until |F| <= rtol max(|F(y0)|,
     |y0|) (F is scaled to y's units: its attainable floor is y's rounding)."""
     krylov_rtol = KRYLOV_RTOL[jnp.dtype(y0.dtype)]
-    first = _norm(F(y0, args))
-    target = rtol * jnp.maximum(first, _norm(y0))
+    first = norm(F(y0, args))
+    target = rtol * jnp.maximum(first, norm(y0))
 
     def cond(carry):
-        _, norm, k = carry
-        return (norm > target) & (k < max_steps)
+        _, size, k = carry
+        return (size > target) & (k < max_steps)
 
     def body(carry):
         y, _, k = carry
         value, tangent = jax.linearize(lambda z: F(z, args), y)
         step, _ = conjugate_gradients(tangent, -value, krylov_rtol, krylov_steps)
         y = y + step
-        return y, _norm(F(y, args)), k + 1
+        return y, norm(F(y, args)), k + 1
 
-    y, norm, k = lax.while_loop(cond, body, (y0, first, jnp.zeros((), jnp.int32)))
-    return y, k, norm <= target
+    y, size, k = lax.while_loop(cond, body, (y0, first, jnp.zeros((), jnp.int32)))
+    return y, k, size <= target
 
 
 @eqx.filter_custom_vjp

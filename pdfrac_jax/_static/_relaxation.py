@@ -16,7 +16,7 @@ from jax import lax
 from .._conditions import hold_static
 from .._loads import body_force
 from .._stepper import bond_update
-from ._newton import stiffness_scale
+from ._newton import norm, stiffness_scale
 
 
 def relax(sim, state, t, rtol, max_iterations):
@@ -29,9 +29,6 @@ def relax(sim, state, t, rtol, max_iterations):
         intact, history, f, _ = bond_update(sim, u, intact, history)
         f = f + body_force(sim.loads, t, u)
         return jnp.where(free, f / scale, 0.0), intact, history
-
-    def norm(x):
-        return jnp.sqrt(jnp.sum(x * x))
 
     f0, intact0, history0 = force(held, state.intact, state.history)
     target = rtol * jnp.maximum(norm(f0), norm(held))
