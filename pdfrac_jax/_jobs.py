@@ -8,6 +8,7 @@ import numpy as np
 from ._cost import run_pieces
 from ._driver import Setup, Solution, solve
 from ._model import kernel
+from ._static import QuasiStatic, quasi_static
 from ._stepper import advance
 from .scene import Scene, estimate_size
 
@@ -21,7 +22,7 @@ def run_scene(
     resume: bool = False,
     restart_every: float | None = 30.0,
     devices=None,
-) -> Solution:
+) -> Solution | QuasiStatic:
     """Build and run a scene; with `output`, frames stream to HDF5 (+ XDMF) as they come.
 
     Arguments:
@@ -31,9 +32,15 @@ def run_scene(
         overwrite, resume, restart_every, devices: see `solve`.
 
     Returns:
-        The Solution (frames kept in memory only when there is no output file).
+        The Solution (frames kept in memory only when there is no output file); for a
+        quasi-static scene the QuasiStatic record of `quasi_static` (restart_every and
+        devices do not apply: a restart point follows every load time).
     """
     setup = scene.build() if isinstance(scene, Scene) else scene
+    if setup.load_times is not None:  # time.scheme = "quasi_static"
+        return quasi_static(
+            setup, output=output, overwrite=overwrite, resume=resume, progress=progress
+        )
     return solve(
         setup,
         output=output,
@@ -51,11 +58,13 @@ def describe(scene: Scene | Setup, *, timing_steps: int = 20) -> dict:
     Returns:
         A dict: title, grid, nodes, bonds (unordered, intact at t = 0), offsets,
         horizon_ratio, kernel_max (1/m^3), state_bytes, static_bytes, bytes_per_node,
-        dt, dt_limit (s), n_steps; for a Scene the estimates made before building
-        (estimated_peak_bytes of `pdfrac run`, estimated_compile_s of its step); with
-        timing: compile_s, ms_per_step, estimated_run_s; conditions: one line per
-        prescribed motion, traction and no-fail region; and pieces: what the step
+        dt, dt_limit (s), n_steps; conditions: one line per prescribed motion, traction
+        and no-fail region; for a Scene the estimates made before building
+        (estimated_peak_bytes of `pdfrac run`, estimated_compile_s of its step). With
+        timing: compile_s, ms_per_step, estimated_run_s, and pieces: what the step
         program contains and what each piece of the run costs (`_cost.run_pieces`).
+        A quasi-static Setup has load_times (s) instead, and with timing compile_s,
+        s_per_load_step, newton_steps and estimated_run_s.
     """
     estimate = estimate_size(scene) if isinstance(scene, Scene) else None
     setup = scene.build() if isinstance(scene, Scene) else scene
@@ -82,6 +91,11 @@ def describe(scene: Scene | Setup, *, timing_steps: int = 20) -> dict:
     if estimate is not None:
         out["estimated_peak_bytes"] = estimate["peak_bytes"]
         out["estimated_compile_s"] = estimate["compile_s"]
+    if setup.load_times is not None:
+        out["load_times"] = setup.load_times
+        if timing_steps > 0:
+            out.update(_time_load_step(setup))
+        return out
     if timing_steps > 0:
         t0 = _time.perf_counter()
         state = jax.block_until_ready(advance(sim, state, timing_steps))
@@ -93,6 +107,27 @@ def describe(scene: Scene | Setup, *, timing_steps: int = 20) -> dict:
         out["estimated_run_s"] = per_step * setup.n_steps + out["compile_s"]
         out["pieces"] = run_pieces(setup, steps=timing_steps)
     return out
+
+
+def _time_load_step(setup: Setup) -> dict:
+    """A quasi-static Setup's cost: compiling and solving its first load time's
+    equilibrium, then the second's from it (s). Breaking rounds add solves."""
+    from ._static import equilibrium
+
+    sim, times = setup.simulation, setup.load_times
+    solve = jax.jit(equilibrium)
+    t0 = _time.perf_counter()
+    eq = jax.block_until_ready(solve(sim, setup.state, times[min(1, len(times) - 1)]))
+    compile_s = _time.perf_counter() - t0
+    t0 = _time.perf_counter()
+    eq = jax.block_until_ready(solve(sim, eq.state, times[min(2, len(times) - 1)]))
+    per_step = _time.perf_counter() - t0
+    return dict(
+        compile_s=compile_s,
+        s_per_load_step=per_step,
+        newton_steps=int(eq.newton_steps),
+        estimated_run_s=compile_s + per_step * len(times),
+    )
 
 
 def condition_lines(setup: Setup) -> list[str]:

@@ -9,7 +9,8 @@ import jax
 import numpy as np
 
 from ._cli_common import _default_compile_cache, _enable_compile_cache, _enable_precision
-from ._cli_sweep import add_sweep_options, add_sweep_parser, sweep_info
+from ._cli_info import _cmd_info
+from ._cli_sweep import add_sweep_options, add_sweep_parser
 from ._errors import RunFileError, RunInterrupted, SceneError, SimulationError
 
 
@@ -52,6 +53,16 @@ def _cmd_run(args) -> int:
     except RunInterrupted as exc:
         print(f"pdfrac: {exc}; continue with: pdfrac run --resume {output}", file=sys.stderr)
         return 130 if exc.signal_name == "SIGINT" else 143
+    if hasattr(sol, "unstable"):  # a quasi-static scene's record
+        unstable = np.asarray(sol.times)[np.asarray(sol.unstable)]
+        print(
+            f"done: {len(sol.times)} load times in {sol.wall_time:.2f} s wall, "
+            f"{int(np.sum(sol.newton_steps))} Newton steps, {int(np.sum(sol.broken))} bonds "
+            f"broken{f', unstable at t = {unstable.tolist()} s' if len(unstable) else ''}; "
+            f"load-displacement curve in {output}",
+            file=sys.stderr,
+        )
+        return 0
     n = int(sol.state.step)
     steady = (
         f"{sol.ms_per_step:.2f} ms/step steady"
@@ -63,53 +74,6 @@ def _cmd_run(args) -> int:
         f"compiled), {steady}; frames in {output}",
         file=sys.stderr,
     )
-    return 0
-
-
-def _cmd_info(args) -> int:
-    from ._jobs import describe
-
-    if args.vary:
-        return sweep_info(args)
-    scene = _enable_precision(args.scene)
-    info = describe(scene, timing_steps=0 if args.no_timing else 20)
-    print(f"scene:            {info['title']}")
-    print(
-        f"grid:             {' x '.join(map(str, info['grid']))} "
-        f"(m = eps/h = {info['horizon_ratio']:.3g}, {info['offsets']} half offsets)"
-    )
-    print(f"material nodes:   {info['nodes']}")
-    print(f"intact bonds:     {info['bonds']} (unordered, at t = 0)")
-    print(
-        f"memory:           state {info['state_bytes'] / 2**20:.1f} MiB + static "
-        f"{info['static_bytes'] / 2**20:.1f} MiB ({info['bytes_per_node']:.0f} B/node)"
-    )
-    if "estimated_peak_bytes" in info:
-        print(
-            f"estimated peak:   {info['estimated_peak_bytes'] / 2**20:.0f} MiB for `pdfrac run` "
-            f"(compiling the step ~{info['estimated_compile_s']:.1f} s)"
-        )
-    print(
-        f"dt:               {info['dt']:.4g} s (stability limit {info['dt_limit']:.4g} s, "
-        f"{100 * info['dt'] / info['dt_limit']:.0f}%)"
-    )
-    print(f"steps:            {info['n_steps']}")
-    for line in info["conditions"]:
-        print(f"condition:        {line}")
-    if "ms_per_step" in info:
-        print(f"compile:          {info['compile_s']:.2f} s (20 steps)")
-        print(f"time per step:    {info['ms_per_step']:.2f} ms")
-        print(f"estimated run:    {info['estimated_run_s']:.1f} s (without saves)")
-        print(
-            "what the run is made of (measured on this grid; the step's parts as increments"
-            " between whole compiled variants, timed in alternation: XLA fuses each variant"
-            " anew, so an increment can be negative):"
-        )
-        print(f"  {'piece':24s} {'ms':>9s} {'x calls':>8s} {'= s/run':>8s}  what")
-        for r in info["pieces"]:
-            print(
-                f"  {r['piece']:24s} {r['ms']:9.3f} {r['calls']:8d} {r['run_s']:8.2f}  {r['what']}"
-            )
     return 0
 
 

@@ -1,7 +1,7 @@
 """Static equilibrium and quasi-static loading: a bar in tension has the lattice's
 modulus (less its free edges' softer layer, which vanishes as 1/width), the implicit
-gradient agrees with central differences, a notched bar pulled in load steps rises,
-peaks and parts with its unstable step reported, bad input is refused in one line."""
+gradient agrees with central differences, bad input is refused in one line. The
+notched bar pulled in load steps is tests/test_quasi_static.py's."""
 
 import equinox as eqx
 import jax
@@ -113,23 +113,6 @@ def test_the_implicit_gradient_matches_central_differences():
     central = [(value(theta + d) - value(theta - d)) / (2 * step) for d in step * jnp.eye(3)]
     # measured: 4e-9, 2e-8, 9e-8
     np.testing.assert_allclose(grad, np.asarray(central), rtol=1e-6)
-
-
-def test_a_notched_bar_pulled_in_load_steps_rises_peaks_and_parts():
-    setup = _bar(10, pull=2e-5, notch=True, law="instant_break", ramp=True)
-    record = pf.quasi_static(setup, np.linspace(0.1, 1.0, 10), save_u=True)
-    force = record.reactions[:, 2, 0]
-    shift = record.displacements[:, 2, 0]
-    np.testing.assert_allclose(shift, 2e-5 * record.times, rtol=1e-9)
-    assert record.fields["u"].shape == (10, 2, 30, 10)
-    peak = int(np.argmax(force))
-    assert 0 < peak < 9 and force[peak] > 1e5  # N/m
-    # linear before any bond breaks (to the potential's own curvature)
-    elastic = force[:peak] / shift[:peak]
-    assert np.ptp(elastic) < 0.05 * elastic.mean()
-    assert force[-1] < 1e-3 * force[peak]  # parted
-    assert record.broken.sum() > 0 and record.unstable.any() and record.converged.all()
-    assert not record.unstable[: np.argmax(record.broken > 0)].any()
 
 
 @pytest.mark.parametrize(

@@ -22,7 +22,8 @@ class Setup(eqx.Module):
     n_steps: steps to run; dt: the time step (s); dt_limit: the exact stability limit
     of velocity Verlet on this lattice (s); energy_tolerance and check_every: the energy
     balance check of `solve`; scene: the Scene it was built from (None for a Setup made
-    in Python; a run file then stores no scene text).
+    in Python; a run file then stores no scene text); load_times: a quasi-static
+    Setup's equilibria (s; `quasi_static` solves them, `solve` refuses it), else None.
     Arrays (parameters, loads, initial fields) are pytree leaves: a Setup can be
     modified with `eqx.tree_at`, vmapped over and differentiated through.
     """
@@ -36,6 +37,7 @@ class Setup(eqx.Module):
     dt_limit: float = eqx.field(static=True)
     energy_tolerance: float = eqx.field(static=True, default=0.05, kw_only=True)
     check_every: int = eqx.field(static=True, default=100, kw_only=True)
+    load_times: tuple[float, ...] | None = eqx.field(static=True, default=None, kw_only=True)
     scene: Any = eqx.field(static=True, default=None, kw_only=True)
 
     def __check_init__(self):

@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 import jax
 
-from .._errors import RunFileError
+from .._errors import RunFileError, SceneError
 from .._runfile import H5Writer, condition_layout
 from .._sharding import advance_sharded, check_grid_split, device_list, grid_mesh, place_on_grid
 from .._state import State
@@ -79,6 +79,11 @@ def solve(
     The caller's state is left intact (no buffers are donated: a chunk's start state is
     kept to locate a non-finite step exactly by re-running that chunk).
     """
+    if setup.load_times is not None:
+        raise SceneError(
+            "solve: this Setup is quasi-static (time.scheme = 'quasi_static'): solve it with "
+            "pdfrac_jax.quasi_static(setup), or make its scene's time.scheme 'dynamic'."
+        )
     sim = setup.simulation
     state = setup.state if state is None else state
     n_steps = setup.n_steps if n_steps is None else n_steps

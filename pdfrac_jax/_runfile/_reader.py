@@ -17,7 +17,10 @@ class RunData:
     solver's layout ([frame, (d,) nx, ny]), and whether the run completed (else `status`
     says how it stopped). With prescribed motion, reactions {name: {"force": [n_frames,
     d] (N/m), "displacement": [n_frames, d] (m), "kind", "components"}} at the frame
-    times; with no-fail regions their node mask no_fail [nx, ny]."""
+    times; with no-fail regions their node mask no_fail [nx, ny]. A quasi-static run
+    (scheme "quasi_static") has load times for frame times and the solver's record per
+    load time in quasi_static {newton_steps, rounds, broken, unstable, converged,
+    relaxation_iterations: [n_frames]}."""
 
     x: np.ndarray
     y: np.ndarray
@@ -30,6 +33,8 @@ class RunData:
     status: str = "completed"
     reactions: dict = dataclasses.field(default_factory=dict)
     no_fail: np.ndarray | None = None
+    scheme: str = "dynamic"
+    quasi_static: dict = dataclasses.field(default_factory=dict)
 
 
 def read_run(path: str) -> RunData:
@@ -66,6 +71,8 @@ def read_run(path: str) -> RunData:
             status=str(f.attrs.get("status", "completed")),
             reactions=reactions_by_name(read_reaction_table(f, slice(n_frames))),
             no_fail=f["grid/no_fail"][:].T.astype(bool) if "grid/no_fail" in f else None,
+            scheme=str(f.attrs.get("scheme", "dynamic")),
+            quasi_static={k: v[:n_frames] for k, v in f.get("quasi_static", {}).items()},
         )
 
 

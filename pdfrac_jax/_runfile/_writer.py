@@ -34,6 +34,7 @@ class H5Writer:
         self._xdmf_written = -np.inf
         names = ["time"] + [f"energies/{k}" for k in file["energies"]]
         names += [f"reactions/{k}" for k in file.get("reactions", {})]
+        names += [f"quasi_static/{k}" for k in file.get("quasi_static", {})]
         for field in file["fields"]:
             names += [f"fields/{field}/values", f"fields/{field}/time"]
         self.series = {name: Series(file[name]) for name in names}
@@ -53,17 +54,23 @@ class H5Writer:
         parameters: dict[str, tuple[float, str]],
         overwrite: bool = False,
         conditions: dict | None = None,
+        extra: dict | None = None,
     ) -> "H5Writer":
         """A new run file at `path` holding the layout, the parameters and a restart point
         at the start `state`; built under a temporary name and renamed into place.
         conditions: {"motions": `reaction_labels`, "no_fail": node mask or None}
-        (`condition_layout`), for the reactions' datasets and the no-fail mask."""
+        (`condition_layout`), for the reactions' datasets and the no-fail mask.
+        extra: {"attrs": root attributes, "series": {group/name: (dtype, units)}}, more
+        series with one row per frame (`write_frame(t, {group: {name: row}})`)."""
         if lattice.dim != 2:
             raise NotImplementedError("HDF5 output is written for 2D scenes only.")
 
         def build(f):
             cls._layout(f, lattice, frame_shapes, planned, scene_toml, title, version, parameters)
             _condition_layout(f, conditions or {}, frame_shapes)
+            f.attrs.update((extra or {}).get("attrs", {}))
+            for name, (dtype, units) in (extra or {}).get("series", {}).items():
+                new_series(f, name, dtype, units)
             RestartSlots.create(f, state, series=cls._series_names(planned))
             f.flush()
             writer = cls(path, f, lattice)
@@ -154,7 +161,7 @@ class H5Writer:
             if name.startswith("fields/"):
                 self.series[name.replace("/values", "/time")].truncate(n)
         for name, series in self.series.items():
-            if name.startswith(("energies/", "reactions/")):
+            if name.startswith(("energies/", "reactions/", "quasi_static/")):
                 series.truncate(n_frames)
         self.file.flush()
 
@@ -165,9 +172,9 @@ class H5Writer:
             if name == "energies":
                 for key in ENERGY_NAMES:
                     series[f"energies/{key}"].append(value[key])
-            elif name == "reactions":
+            elif name in ("reactions", "quasi_static"):
                 for key, rows in value.items():
-                    series[f"reactions/{key}"].append(rows)
+                    series[f"{name}/{key}"].append(rows)
             else:
                 series[f"fields/{name}/values"].append(to_file_layout(name, value))
                 series[f"fields/{name}/time"].append(t)

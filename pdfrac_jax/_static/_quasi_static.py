@@ -9,19 +9,33 @@ did not settle within `max_rounds` solves, or where bonds broke and either the l
 reaction fell by more than half or the relaxation was needed: the crack grew between two
 load steps as a dynamic event, and the curve between them is not resolved (finer load
 steps, or a dynamic run, show it).
+
+Energies: E at each equilibrium; D, the energy the law released; W, the external work,
+the trapezoid of the external force density (the grips' reactions and the loads: at
+equilibrium minus the internal force) over the change of u between equilibria in turn.
+For a linear response the trapezoid is exact, so E + D - W (the residual) is the
+solver's error; a crack that runs between two load steps loses what a dynamic event
+would radiate, and the residual then measures it.
 """
 
+import contextlib
 import dataclasses
+import sys
 import time as _time
+from collections.abc import Callable
 
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
 from .._conditions import reactions
+from .._driver._signals import stop_on_signals
 from .._errors import SceneError
-from .._stepper import bond_update
+from .._fields import ENERGY_NAMES
+from .._loads import body_force
+from .._stepper import bond_update, energies
 from ._equilibrium import _RTOL, check_static, equilibrium
+from ._qs_file import COLUMNS, QuasiStaticFile, interruption
 from ._relaxation import relax
 
 
@@ -34,9 +48,10 @@ class QuasiStatic:
     [n, n_motions, d]: the mean displacement of its held nodes (m); newton_steps [n]
     (all rounds together); rounds [n]: equilibria solved (1 + rounds that broke bonds);
     broken [n]: bonds broken at that load time; unstable [n]; converged [n] (the last
-    equilibrium's Newton); relaxation_iterations [n] (where Newton failed); fields:
+    equilibrium's Newton); relaxation_iterations [n] (where Newton failed); energies
+    {kinetic (0), elastic, damage, external_work, residual: [n]} (J/m in 2D); fields:
     u [n, d, *grid] (m) when asked for; names: the conditions' names; state: the last
-    equilibrium; wall_time (s).
+    equilibrium; wall_time (s, this call's).
     """
 
     times: np.ndarray
@@ -50,6 +65,7 @@ class QuasiStatic:
     relaxation_iterations: np.ndarray
     names: tuple[str, ...]
     state: object
+    energies: dict = dataclasses.field(default_factory=dict)
     fields: dict = dataclasses.field(default_factory=dict)
     wall_time: float = 0.0
 
@@ -63,97 +79,185 @@ def _check_law(sim) -> None:
         )
 
 
+def _external(sim, state, t):
+    """The external force density at an equilibrium: the loads on the free dofs, the
+    grips' reactions plus the loads on the held ones; minus the internal force."""
+    rho = sim.model.density
+    return jnp.where(sim.lattice.material, body_force(sim.loads, t, state.u) - rho * state.a, 0.0)
+
+
 @eqx.filter_jit
-def _solve_and_break(sim, state, t, relax_first, max_iterations):
-    """One round: (dynamic relaxation with breaking first, where Newton failed from this
-    state) the equilibrium, then the law's update of the bonds from its strains."""
+def _solve_and_break(sim, state, external, t, relax_first, max_iterations):
+    """One round from `state` (an equilibrium whose external force density is
+    `external`): (dynamic relaxation with breaking first, where Newton failed from this
+    state) the equilibrium, then the law's update of the bonds from its strains, with
+    the work done between the two equilibria and the energy released added to the
+    state's sums."""
     relaxed, before = 0, state.intact
+    start, released = state, jnp.zeros((), state.u.dtype)
     if relax_first:
         rtol = _RTOL[jnp.dtype(state.u.dtype)]
-        state, relaxed, _, _ = relax(sim, state, t, rtol, max_iterations)
+        state, relaxed, _, _, released = relax(sim, state, t, rtol, max_iterations)
     eq = equilibrium(sim, state, t)
     s = eq.state
-    intact, history, _, _ = bond_update(sim, s.u, s.intact, s.history)
+    external_new = _external(sim, s, t)
+    volume = sim.lattice.node_volume()
+    work = 0.5 * volume * jnp.sum((external + external_new) * (s.u - start.u))
+    intact, history, _, more = bond_update(sim, s.u, s.intact, s.history)
+    if more is not None:
+        released = released + jnp.sum(more)
     broken = jnp.sum(before & ~intact)
     s = eqx.tree_at(
-        lambda x: (x.intact, x.history), s, (intact, history), is_leaf=lambda x: x is None
+        lambda x: (x.intact, x.history, x.external_work, x.damage_energy),
+        s,
+        (intact, history, s.external_work + work, s.damage_energy + released),
+        is_leaf=lambda x: x is None,
     )
-    return eq, s, broken, reactions(sim, eq.state)["displacement"], relaxed
+    return eq, s, external_new, broken, reactions(sim, eq.state)["displacement"], relaxed
+
+
+@eqx.filter_jit
+def _energies(sim, state):
+    return energies(sim, state)
 
 
 def quasi_static(
-    setup, times, *, max_rounds: int = 50, max_relaxation: int = 200_000, save_u: bool = False
+    setup,
+    times=None,
+    *,
+    output: str | None = None,
+    overwrite: bool = False,
+    resume: bool = False,
+    progress: bool | Callable = False,
+    max_rounds: int | None = None,
+    max_relaxation: int = 200_000,
+    save_u: bool = False,
 ) -> QuasiStatic:
     """The Setup's displacement conditions and loads brought in quasi-statically.
 
     Arguments:
         setup: a Setup whose conditions are displacements (values at time t: U(t), the
             time functions as in a dynamic run) and whose law does not depend on time
-            (instant, max-strain, or none).
-        times: the load times (s), increasing; each is an equilibrium.
-        max_rounds: equilibria per load time while bonds keep breaking.
+            (instant, max-strain, or none); a quasi-static scene's (`time.scheme`).
+        times: the load times (s), increasing; each is an equilibrium (default: the
+            scene's, t = 0 and its load_steps or load_times).
+        output: an HDF5 run file to write each load time to as it is solved: its
+            fields (the scene's output.fields), energies and reactions as frames at
+            the load times, the solver's record in /quasi_static, a restart point.
+        overwrite: replace an existing `output` (never any other file).
+        resume: continue the interrupted run in `output` from its last load time.
+        progress: a line per load time on stderr (or a callable(done, n_times, t)).
+        max_rounds: equilibria per load time while bonds keep breaking (default the
+            scene's time.max_rounds, else 50).
         max_relaxation: iterations of the dynamic relaxation where Newton fails.
         save_u: keep u at every load time in `fields["u"]`.
     """
     sim = setup.simulation
     check_static(sim)
     _check_law(sim)
+    times = setup.load_times if times is None else times
+    if times is None:
+        raise SceneError(
+            "quasi_static: give the load times (s), or a quasi-static scene's Setup "
+            "(time.scheme = 'quasi_static')."
+        )
     times = np.asarray(times, float)
     if times.ndim != 1 or times.size < 1 or np.any(np.diff(times) <= 0):
         raise SceneError("quasi_static: give the load times as an increasing 1-D sequence (s).")
+    if resume and output is None:
+        raise ValueError("quasi_static(resume=True) needs the run file to continue: output=PATH.")
+    if max_rounds is None:
+        scene = setup.scene
+        max_rounds = 50 if scene is None else scene.time.max_rounds
     t0 = _time.perf_counter()
-    state, rows, fields = setup.state, [], []
+    state, rows, fields, first = setup.state, [], [], 0
     last = None
-    for t in times:
-        steps, relaxations, broken_here, converged = 0, 0, 0, True
-        t_array = jnp.asarray(t, state.u.dtype)
-        rounds = 0
-        while rounds < max_rounds:
-            rounds += 1
-            eq, new, broken, mean, _ = _solve_and_break(sim, state, t_array, False, 0)
-            if not bool(eq.converged):  # softening or a running crack: relax, then Newton
-                eq, new, broken, mean, n = _solve_and_break(
-                    sim, state, t_array, True, max_relaxation
-                )
-                relaxations += int(n)
-            state = new
-            steps += int(eq.newton_steps)
-            converged = bool(eq.converged)
-            broken_here += int(broken)
-            if int(broken) == 0:
-                break
-        reactions_k = np.asarray(eq.reactions)
-        largest = float(np.max(np.abs(reactions_k), initial=0.0))
-        fell = last is not None and largest < 0.5 * last
-        unstable = (int(broken) > 0) or (broken_here > 0 and (fell or relaxations > 0))
-        rows.append(
-            (
-                reactions_k,
-                np.asarray(mean),
-                steps,
-                rounds,
-                broken_here,
-                unstable,
-                converged,
-                relaxations,
+    file = None
+    if output is not None:
+        if resume:
+            file, state, first, last = QuasiStaticFile.reopen(output, setup, times)
+        else:
+            file = QuasiStaticFile.create(output, setup, len(times), overwrite=overwrite)
+    state = eqx.tree_at(lambda s: s.step, state, jnp.asarray(first, state.step.dtype))
+    external = _external(sim, state, jnp.asarray(state.time, state.u.dtype))
+    with file.writer if file else contextlib.nullcontext(), stop_on_signals() as stop:
+        for k in range(first, len(times)):
+            t = times[k]
+            steps, relaxations, broken_here, converged = 0, 0, 0, True
+            t_array = jnp.asarray(t, state.u.dtype)
+            rounds = 0
+            while rounds < max_rounds:
+                rounds += 1
+                out = _solve_and_break(sim, state, external, t_array, False, 0)
+                if not bool(out[0].converged):  # softening or a running crack: relax
+                    out = _solve_and_break(sim, state, external, t_array, True, max_relaxation)
+                    relaxations += int(out[5])
+                eq, state, external, broken, mean, _ = out
+                steps += int(eq.newton_steps)
+                converged = bool(eq.converged)
+                broken_here += int(broken)
+                if int(broken) == 0:
+                    break
+            state = eqx.tree_at(lambda s: s.step, state, jnp.asarray(k + 1, state.step.dtype))
+            reactions_k = np.asarray(eq.reactions)
+            largest = float(np.max(np.abs(reactions_k), initial=0.0))
+            fell = last is not None and largest < 0.5 * last
+            unstable = (int(broken) > 0) or (broken_here > 0 and (fell or relaxations > 0))
+            row = dict(
+                newton_steps=steps,
+                rounds=rounds,
+                broken=broken_here,
+                unstable=unstable,
+                converged=converged,
+                relaxation_iterations=relaxations,
             )
-        )
-        last = largest
-        if save_u:
-            fields.append(np.asarray(eq.state.u))
-    columns = list(zip(*rows, strict=True))
+            energy = {key: float(v) for key, v in _energies(sim, state).items()}
+            rows.append((reactions_k, np.asarray(mean), row, energy))
+            last = largest
+            if save_u:
+                fields.append(np.asarray(state.u))
+            if file is not None:
+                file.write(float(t), sim, state, reactions_k, row)
+            if callable(progress):
+                progress(k + 1, len(times), float(t))
+            elif progress:
+                print(_progress_line(k, times, reactions_k, row, t0), file=sys.stderr, flush=True)
+            if stop and k + 1 < len(times):
+                path = file.writer.path if file else None
+                raise interruption(stop, k + 1, len(times), float(t), path)
+        if file is not None:
+            wall = _time.perf_counter() - t0
+            file.writer.close(completed=True, attrs=dict(wall_time_s=wall))
+    return _record(sim, times[first:], rows, state, fields, save_u, _time.perf_counter() - t0)
+
+
+def _progress_line(k, times, reactions_k, row, t0) -> str:
+    flag = " unstable" if row["unstable"] else ""
+    return (
+        f"load time {k + 1}/{len(times)}: t = {times[k]:.4g} s, largest reaction "
+        f"{np.max(np.abs(reactions_k), initial=0.0):.4g} N/m, {row['newton_steps']} Newton "
+        f"step(s), {row['broken']} bond(s) broken{flag}; {_time.perf_counter() - t0:.0f} s"
+    )
+
+
+def _record(sim, times, rows, state, fields, save_u, wall_time) -> QuasiStatic:
+    n_motions, dim = len(sim.motions), sim.lattice.dim
+    if not rows:
+        empty = np.zeros((0, n_motions, dim))
+        columns = {name: np.zeros(0, dtype) for name, dtype in COLUMNS.items()}
+        return QuasiStatic(
+            times=times, reactions=empty, displacements=empty, **columns,
+            names=tuple(m.name for m in sim.motions), state=state, wall_time=wall_time,
+        )  # fmt: skip
+    forces, means, records, energy = zip(*rows, strict=True)
     return QuasiStatic(
         times=times,
-        reactions=np.stack(columns[0]),
-        displacements=np.stack(columns[1]),
-        newton_steps=np.asarray(columns[2]),
-        rounds=np.asarray(columns[3]),
-        broken=np.asarray(columns[4]),
-        unstable=np.asarray(columns[5]),
-        converged=np.asarray(columns[6]),
-        relaxation_iterations=np.asarray(columns[7]),
+        reactions=np.stack(forces),
+        displacements=np.stack(means),
+        **{name: np.asarray([r[name] for r in records], dtype) for name, dtype in COLUMNS.items()},
         names=tuple(m.name for m in sim.motions),
         state=state,
+        energies={key: np.asarray([e[key] for e in energy]) for key in ENERGY_NAMES[:5]},
         fields={"u": np.stack(fields)} if save_u else {},
-        wall_time=_time.perf_counter() - t0,
+        wall_time=wall_time,
     )

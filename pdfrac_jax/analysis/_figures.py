@@ -16,6 +16,7 @@ from .._fields import FIELDS
 from .._runfile import RunData, read_run
 from ..scene import Scene
 from ._cracks import crack_history, crack_length, energy_density_peak, griffith_ratio
+from ._quasi_static_figures import write_quasi_static_figures
 from ._reaction_figures import plot_reactions, reaction_lines
 
 
@@ -120,6 +121,8 @@ def write_figures(path: str, out_dir: str, *, contour_times=None, dpi: int = 110
     import matplotlib.pyplot as plt
 
     run = read_run(path)
+    if run.scheme == "quasi_static":
+        return _quasi_static(run, out_dir, plt, dpi)
     if not len(run.fields.get("damage", ())):
         raise RunFileError(
             f"{path!r} holds no damage frames, from which pdfrac figures draws the crack: "
@@ -280,7 +283,22 @@ def write_figures(path: str, out_dir: str, *, contour_times=None, dpi: int = 110
     return result
 
 
+def _quasi_static(run, out_dir, plt, dpi) -> dict:
+    os.makedirs(out_dir, exist_ok=True)
+    written = []
+
+    def save(fig, name):
+        fig.savefig(os.path.join(out_dir, name), dpi=dpi, bbox_inches="tight")
+        plt.close(fig)
+        written.append(name)
+
+    lines = write_quasi_static_figures(run, plt, save)
+    return dict(lines=lines, written=written, skipped=[])
+
+
 def summary_lines(result: dict) -> list[str]:
+    if "lines" in result:  # a quasi-static run's
+        return list(result["lines"])
     hist = result["history"]
     c_r = result["rayleigh_speed"]
     lines = []

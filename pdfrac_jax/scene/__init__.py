@@ -37,4 +37,4 @@ from ._specs import ModelSpec as ModelSpec
 from ._specs import PartSpec as PartSpec
 from ._specs import PrecrackSpec as PrecrackSpec
 from ._specs import ShapeSpec as ShapeSpec
-from ._specs import TimeSpec as TimeSpec
+from ._time import TimeSpec as TimeSpec

@@ -6,7 +6,14 @@ from .._errors import SceneError
 from ._scene import Scene
 from ._schema import _did_you_mean
 
-BUILTIN_SCENES = ("paper_branching", "paper_straight", "paper_held", "small", "cylinder_drop")
+BUILTIN_SCENES = (
+    "paper_branching",
+    "paper_straight",
+    "paper_held",
+    "small",
+    "cylinder_drop",
+    "tension_static",
+)
 DEFAULT_SCENE = "paper_branching"
 
 

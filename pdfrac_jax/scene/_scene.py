@@ -1,6 +1,5 @@
 """The Scene: one typed, validated description of a run, and its one build into a Setup."""
 
-import math
 import tomllib
 import warnings
 
@@ -38,7 +37,7 @@ from ._conditions_build import (
     region_nodes,
 )
 from ._presets import PRESETS, apply_preset, preset_load_changes, preset_refusal
-from ._schedule import OutputSpec, check_counts, common_period
+from ._schedule import OutputSpec, check_counts
 from ._schema import Spec, check_choice
 from ._size import check_size
 from ._specs import (
@@ -49,9 +48,9 @@ from ._specs import (
     MaterialSpec,
     ModelSpec,
     PrecrackSpec,
-    TimeSpec,
     require,
 )
+from ._time import TimeSpec, check_quasi_static, time_step, warn_inexact_times
 
 
 class Scene(Spec):
@@ -125,6 +124,7 @@ class Scene(Spec):
                 f"no {traction.normal[1]} axis.",
             )
         self.initial.check_dimension(shape.dimension)
+        check_quasi_static(self)
         require(
             not (self.motion and self.initial.velocity is not None),
             "initial.velocity (a uniform velocity: the frame the state moves in) cannot be "
@@ -189,51 +189,6 @@ class Scene(Spec):
             contact=build_contact(self.contact, self.grid.spacing, dtype),
         )
 
-    def _requested_times(self) -> list[float]:
-        """The end and every save time or period the scene asks for (s)."""
-        out = self.output
-        times = [self.time.end]
-        for schedule in (out, *out.extra):
-            if schedule.every is not None:
-                times.append(schedule.every)
-            times.extend(t for t in schedule.times or () if t > 0)
-        return times
-
-    def _time_step(self, dt_limit: float) -> float:
-        t = self.time
-        if t.dt is None:
-            # The largest dt <= safety x limit on which the end and every save time fall
-            # on a step exactly; when that needs dt below half the safe one, the safe dt.
-            safe = t.safety * dt_limit
-            period = common_period(self._requested_times())
-            if period is not None and period >= 0.5 * safe:
-                return period / math.ceil(period / safe - 1e-9)
-            return safe
-        if t.dt > dt_limit and not t.allow_unstable_dt:
-            raise SceneError(
-                f"time.dt = {t.dt:.4g} s exceeds the stability limit {dt_limit:.4g} s of "
-                f"velocity Verlet on this lattice; use dt <= {dt_limit:.4g} (or omit dt for "
-                f"{t.safety} x limit), or set time.allow_unstable_dt = true to experiment."
-            )
-        return t.dt
-
-    def _warn_inexact_times(self, dt: float, n_steps: int) -> None:
-        """Say when the steps cannot land on a requested time (the run file's /time
-        holds the times used)."""
-        missed = []
-        if abs(n_steps * dt - self.time.end) > 1e-6 * self.time.end:
-            missed.append(f"time.end = {self.time.end:.6g} s -> {n_steps * dt:.6g} s")
-        for schedule in (self.output, *self.output.extra):
-            missed += schedule.missed(dt)
-        if missed:
-            warnings.warn(
-                f"with dt = {dt:.6g} s the steps miss requested times ({'; '.join(missed[:4])}"
-                f"{'; ...' if len(missed) > 4 else ''}); frames are saved at the nearest steps "
-                "(the run file's /time holds them). Omit time.dt, or give a dt that divides "
-                "them.",
-                stacklevel=3,
-            )
-
     def _initial_fields(self, points: np.ndarray, material: np.ndarray):
         """(u0, v0) arrays [d, *grid] from [initial] (None where not given), v0 relative
         to the frame moving with initial.velocity."""
@@ -290,10 +245,10 @@ class Scene(Spec):
             self.impactor, self.motion, points, material, model, dt_limit, dtype
         )
         dt_limit = stability_limit(dt_limit, impactors, model.density)
-        dt = self._time_step(dt_limit)
-        n_steps = int(np.ceil(self.time.end / dt - 1e-9))
+        dt = time_step(self, dt_limit)
+        n_steps = 0 if self.time.quasi_static else int(np.ceil(self.time.end / dt - 1e-9))
         require(
-            n_steps >= 1,
+            n_steps >= 1 or self.time.quasi_static,
             f"time.end = {self.time.end:.6g} s is shorter than one time step (dt = {dt:.4g} s): "
             "the run would take no step; give time.end >= dt.",
         )
@@ -330,7 +285,8 @@ class Scene(Spec):
         sim = jax.tree.map(
             lambda x: x.astype(dtype) if jnp.issubdtype(x.dtype, jnp.floating) else x, sim
         )
-        self._warn_inexact_times(dt, n_steps)
+        if not self.time.quasi_static:
+            warn_inexact_times(self, dt, n_steps)
         u0, v0 = self._initial_fields(points, material)
         return Setup(
             simulation=sim,
@@ -342,5 +298,6 @@ class Scene(Spec):
             dt_limit=dt_limit,
             energy_tolerance=self.time.energy_tolerance,
             check_every=self.time.check_every,
+            load_times=self.time.equilibrium_times() if self.time.quasi_static else None,
             scene=self,
         )

@@ -161,6 +161,7 @@ class Spec(eqx.Module):
 
     section: ClassVar[str] = "scene"
     what: ClassVar[str] = "the scene"  # the top level, in messages
+    quiet_defaults: ClassVar[tuple[str, ...]] = ()
 
     def __check_init__(self):
         hints = typing.get_type_hints(type(self))
@@ -209,11 +210,15 @@ class Spec(eqx.Module):
             raise SceneError(message) from None
 
     def to_dict(self) -> dict:
-        """The spec as a TOML table (None and empty lists left out)."""
+        """The spec as a TOML table (None and empty lists left out, and the keys of
+        `quiet_defaults` at their defaults: keys added later, so that the scene text of a
+        run that does not use them stays as it was)."""
         out = {}
         for f in dataclasses.fields(self):
             value = _plain(getattr(self, f.name))
             if value is None or value == {} or (value == [] and _is_spec_list(self, f.name)):
+                continue
+            if f.name in self.quiet_defaults and value == f.default:
                 continue
             out[f.name] = value
         return out

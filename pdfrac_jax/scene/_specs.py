@@ -272,37 +272,3 @@ class InitialSpec(Spec):
 
 def _plain_list(value):
     return [_plain_list(v) for v in value] if isinstance(value, tuple | list) else value
-
-
-class TimeSpec(Spec):
-    """Time span and step policy.
-
-    dt defaults to `safety` times the exact stability limit; a dt above the limit is
-    refused unless allow_unstable_dt. energy_tolerance: a run stops when
-    |residual| exceeds it times the largest energy seen (set 0 to disable).
-    """
-
-    section = "time"
-    end: float
-    dt: float | None = None
-    safety: float = 0.9
-    allow_unstable_dt: bool = False
-    energy_tolerance: float = 0.05
-    check_every: int = 100
-
-    def validate(self):
-        check_positive("time.end", self.end, "s")
-        if self.dt is not None:
-            check_positive("time.dt", self.dt, "s")
-        require(
-            0 < self.safety <= 1,
-            f"time.safety = {self.safety!r} must lie in (0, 1]; it multiplies the stability limit.",
-        )
-        require(
-            self.energy_tolerance >= 0,
-            f"time.energy_tolerance = {self.energy_tolerance!r} must be >= 0 (0 disables).",
-        )
-        require(
-            self.check_every >= 1,
-            f"time.check_every = {self.check_every!r} must be a positive number of steps.",
-        )
