@@ -94,6 +94,70 @@ def test_a_bar_in_tension_has_the_lattice_modulus():
     assert abs(errors[20] - slope / 20) < 1e-3
 
 
+def _plate_with_a_hole(radius_rows):
+    """A glass plate 16 hole radii wide and twice as long, a hole at its centre, pulled
+    along x by grips that hold only u_x (the left one's middle row also u_y)."""
+    R = radius_rows * H
+    width, grip = 16 * R, 3 * H
+    length = 2 * width
+    box = dict(shape="rectangle")
+    hole = sc.ShapeSpec(shape="circle", center=(length / 2, width / 2), radius=R)
+
+    def held(name, lower, upper, axis, value):
+        region = sc.ShapeSpec(**box, lower=lower, upper=upper)
+        return sc.MotionSpec(name=name, region=region, kind="displacement",
+                             components=(axis,), value=(value,))  # fmt: skip
+
+    middle = (width / 2 - H / 2, width / 2 + H / 2)
+    return pf.Scene(
+        precision="float64",
+        grid=sc.GridSpec(spacing=H, horizon=3 * H),
+        body=sc.BodySpec(
+            shape="rectangle", lower=(0.0, 0.0), upper=(length, width), subtract=(hole,)
+        ),  # fmt: skip
+        material=sc.MaterialSpec(youngs_modulus=72e9, fracture_energy=135.0, density=2440.0),
+        model=sc.ModelSpec(degradation="elastic"),
+        motion=(
+            held("fixed", (0.0, 0.0), (grip, width), "x", 0.0),
+            held("pin", (0.0, middle[0]), (grip, middle[1]), "y", 0.0),
+            held("pulled", (length - grip, 0.0), (length, width), "x", 1e-6 * length),
+        ),
+        time=sc.TimeSpec(end=1e-6),
+    ).build()
+
+
+@pytest.mark.slow  # verification: grids of 160 x 80 and 320 x 160 nodes, 40 s
+def test_a_small_hole_concentrates_the_strain_as_kirsch_says():
+    """Kirsch: on the line across the load through a small hole, sigma_xx / sigma = 1 +
+    a / 2 + 3 a^2 / 2 and sigma_yy / sigma = 3 a (1 - a) / 2, a = (R / r)^2: at the edge
+    eps_xx is 3 sigma / E. Measured on the node next to the edge (half a spacing out),
+    by central differences of u_x, against Kirsch at that node's radius."""
+    concentration = {}
+    for radius_rows in (5, 10):
+        setup = _plate_with_a_hole(radius_rows)
+        eq = jax.jit(pf.equilibrium)(setup.simulation, setup.state, 1.0)
+        assert bool(eq.converged)
+        lattice = setup.simulation.lattice
+        x, y = lattice.coordinates()
+        width = lattice.shape[1] * H
+        C = np.asarray(effective_properties(setup.simulation.model, H, 3 * H)["tensor"])
+        nominal = (
+            float(eq.reactions[2, 0]) / width / (C[0, 0, 0, 0] - C[0, 0, 1, 1] ** 2 / C[1, 1, 1, 1])
+        )
+        i = lattice.shape[0] // 2  # the column through the centre
+        ux = np.asarray(eq.state.u[0])
+        strain = (ux[i + 1] - ux[i - 1]) / (x[i + 1] - x[i - 1])
+        edge = np.flatnonzero(np.asarray(lattice.material)[i] & (y > width / 2))[0]
+        measured = strain[edge] / nominal
+        a = (radius_rows / (radius_rows + 0.5)) ** 2  # (R / r)^2 at that node
+        nu = -C[0, 0, 1, 1] / C[1, 1, 1, 1]
+        kirsch = 1 + a / 2 + 1.5 * a**2 - nu * 1.5 * a * (1 - a)  # (sigma_xx - nu sigma_yy) / sigma
+        concentration[radius_rows] = (measured, measured / kirsch - 1)
+    # measured 2.567 and 2.760, Kirsch +8.3% and +4.3% (and 2.788, -0.9%, at R = 20 h)
+    assert 2.4 < concentration[5][0] < concentration[10][0] < 3.0
+    assert 0 < concentration[10][1] < concentration[5][1] < 0.1
+
+
 @pytest.mark.slow  # the gradient and the value compile apart: 20-40 s
 def test_the_implicit_gradient_matches_central_differences():
     setup = _bar(10)
