@@ -28,6 +28,10 @@ def suite_cache_env():
 # dtype promotion so that an accidental float32/float64 mix fails loudly.
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_dtype_promotion", "strict")
+# The tests themselves share that cache too: many build the same programs (the small
+# scene's step, the static solver on one bar), and the two workers compile each once.
+jax.config.update("jax_compilation_cache_dir", _SUITE_CACHE)
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 
 
 @pytest.fixture

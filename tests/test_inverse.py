@@ -32,10 +32,15 @@ def short_record(tmp_path_factory):
     return setup, record
 
 
-def test_one_fit_step_lowers_the_loss_and_factors_reach_the_setup(short_record):
+@pytest.mark.slow  # 80 s on 2 cores: a record and two fit steps compiled
+def test_one_fit_step_lowers_the_loss(short_record):
     setup, record = short_record
     result = _gradient_fit(setup, record, {"load": 1.3, "beta": 0.7}, steps=2)
     assert result["loss"][-1] < result["loss"][0]
+
+
+def test_factors_reach_the_setup():
+    setup = _setup()
     scaled = with_factors(setup, {"bond_energy": 2.0, "beta": 0.5, "load": 3.0})
     pot, base = scaled.simulation.model.potential, setup.simulation.model.potential
     assert float(pot.C / base.C) == pytest.approx(2.0)

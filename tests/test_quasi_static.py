@@ -6,7 +6,10 @@ balances to the trapezoid's error before the first break; bad scenes are refused
 one line before any build."""
 
 import os
+import pathlib
 import signal
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -132,3 +135,16 @@ def test_info_gives_a_quasi_static_scene_its_load_times_and_cost():
     assert info["load_times"] == tuple(np.linspace(0.0, 1.0, 11))
     assert info["newton_steps"] >= 1 and 0 < info["s_per_load_step"] < info["compile_s"]
     assert info["estimated_run_s"] > info["compile_s"] and "pieces" not in info
+
+
+@pytest.mark.slow  # the job's synthetic record: about 3 minutes on 2 cores
+def test_the_inverse_job_on_a_quasi_static_curve_recovers_its_synthetic_record(
+    tmp_path, suite_cache_env
+):
+    script = pathlib.Path(__file__).parents[1] / "calibration" / "inverse_quasi_static.py"
+    command = [sys.executable, str(script), "--out", str(tmp_path), "--records", "synthetic"]
+    env = {**os.environ, **suite_cache_env}
+    subprocess.run(command, check=True, env=env, capture_output=True, timeout=1200)
+    report = (tmp_path / "inverse_quasi_static_report.txt").read_text()
+    line = next(x for x in report.splitlines() if x.startswith("synthetic:"))
+    assert "bond_energy 1.00000, beta 1.00000" in line, line
