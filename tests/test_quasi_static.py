@@ -121,13 +121,15 @@ def test_what_a_quasi_static_scene_cannot_hold_is_refused_in_one_line(change, me
     assert "\n" not in str(err.value)
 
 
-def test_load_steps_belong_to_a_quasi_static_scene_and_solve_refuses_one():
+def test_load_steps_belong_to_a_quasi_static_scene_and_solve_and_sweeps_refuse_one():
     d = pf.load_scene("small").to_dict()
     d["time"]["load_steps"] = 10
     with pytest.raises(pf.SceneError, match="time.load_steps is read only with scheme"):
         pf.Scene.from_dict(d)
     with pytest.raises(pf.SceneError, match="solve it with pdfrac_jax.quasi_static"):
         pf.solve(_scene().build())
+    with pytest.raises(pf.SceneError, match="a sweep runs dynamic scenes"):
+        pf.Sweep.from_scene(_scene(), {"material.fracture_energy": [100.0, 135.0]})
 
 
 def test_info_gives_a_quasi_static_scene_its_load_times_and_cost():

@@ -136,6 +136,11 @@ class Sweep:
         """
         from ..scene import Scene
 
+        if scene.time.quasi_static:
+            raise SceneError(
+                "a sweep runs dynamic scenes, and time.scheme is 'quasi_static': run its "
+                "members one by one (pdfrac run, or pdfrac_jax.quasi_static in a loop)."
+            )
         base = scene.to_dict()
         rows = member_values(vary, zipped=zipped)
         scenes = []
