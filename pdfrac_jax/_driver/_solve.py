@@ -158,21 +158,38 @@ def state_from_host(saved: dict, like: State, path: str) -> State:
 
 
 def _create_writer(setup, output, state, saveat, n_steps, overwrite) -> H5Writer:
-    """The run file for a Setup: its scene's TOML and title (if any), its parameters,
-    datasets for every planned frame, and a restart point at the start."""
-    sim, scene = setup.simulation, setup.scene
+    """The run file for a Setup's dynamic run: datasets for every planned frame."""
     fields = saveat.all_fields
-    frame_shapes = jax.eval_shape(lambda s: _frame(sim, s, fields, saveat.energies), state)
     planned = dict.fromkeys(fields, 0)
     for s in saveat.all_steps:
         if s <= n_steps:
             for name in saveat.fields_at(s):
                 planned[name] += 1
+    return create_run_file(
+        setup,
+        output,
+        state=state,
+        fields=fields,
+        energies=saveat.energies,
+        planned={k: n for k, n in planned.items() if n},
+        overwrite=overwrite,
+    )
+
+
+def create_run_file(
+    setup, output, *, state, fields, energies, planned, overwrite, extra=None
+) -> H5Writer:
+    """A run file for a Setup: its scene's TOML and title (if any), its parameters, its
+    conditions, datasets for `planned` frames of `fields` ({field: count}; the frames'
+    shapes those of `_frame`), `extra` (see H5Writer.create), and a restart point at
+    `state`."""
+    sim, scene = setup.simulation, setup.scene
+    frame_shapes = jax.eval_shape(lambda s: _frame(sim, s, fields, energies), state)
     return H5Writer.create(
         output,
         lattice=sim.lattice,
         frame_shapes=frame_shapes,
-        planned={k: n for k, n in planned.items() if n},
+        planned=planned,
         state=host_state(state),
         scene_toml="" if scene is None else scene.to_toml(),
         title="" if scene is None else scene.title,
@@ -180,4 +197,5 @@ def _create_writer(setup, output, state, saveat, n_steps, overwrite) -> H5Writer
         parameters=setup.parameters(),
         overwrite=overwrite,
         conditions=condition_layout(sim),
+        extra=extra,
     )

@@ -8,15 +8,12 @@ against the mean displacement of its nodes, m: the load-displacement curve);
 an interrupted run resumes after its last whole load time.
 """
 
-import jax
 import numpy as np
 
-from .._driver._frames import _frame, compute_frame
 from .._driver._loop import host_state
-from .._driver._solve import state_from_host
+from .._driver._solve import create_run_file, state_from_host
 from .._errors import RunFileError, RunInterrupted
-from .._runfile import H5Writer, condition_layout
-from .._version import __version__
+from .._runfile import H5Writer
 
 # The solver's record per load time: name -> dtype (units "1": counts and flags).
 COLUMNS = {
@@ -44,21 +41,15 @@ class QuasiStaticFile:
 
     @classmethod
     def create(cls, path: str, setup, n_times: int, *, overwrite: bool = False):
-        sim, scene, state = setup.simulation, setup.scene, setup.state
         fields = setup.saveat.all_fields
-        shapes = jax.eval_shape(lambda s: _frame(sim, s, fields, True), state)
-        writer = H5Writer.create(
+        writer = create_run_file(
+            setup,
             path,
-            lattice=sim.lattice,
-            frame_shapes=shapes,
+            state=setup.state,
+            fields=fields,
+            energies=True,
             planned=dict.fromkeys(fields, n_times),
-            state=host_state(state),
-            scene_toml="" if scene is None else scene.to_toml(),
-            title="" if scene is None else scene.title,
-            version=__version__,
-            parameters=setup.parameters(),
             overwrite=overwrite,
-            conditions=condition_layout(sim),
             extra=dict(
                 attrs={"scheme": "quasi_static", "load_times": n_times},
                 series={f"quasi_static/{k}": (dtype, "1") for k, dtype in COLUMNS.items()},
@@ -96,13 +87,14 @@ class QuasiStaticFile:
             raise
         return cls(writer, setup.saveat.all_fields, len(times)), state, done, last
 
-    def write(self, t: float, sim, state, reactions, row: dict) -> None:
-        """One load time: its frame (the equilibrium's reactions in place of the dynamic
-        ones), its record, then a restart point."""
-        frame = jax.device_get(compute_frame(sim, state, self.fields, energies=True))
+    def write(self, t: float, frame: dict, reactions, row: dict, state) -> None:
+        """One load time: its frame (`compute_frame` of `state` with this file's fields,
+        on the host; the equilibrium's reactions put in place of the dynamic ones), its
+        record, then a restart point at `state`."""
+        frame = dict(frame, quasi_static=row)
         if "reactions" in frame:
-            frame["reactions"]["force"] = np.asarray(reactions, frame["reactions"]["force"].dtype)
-        frame["quasi_static"] = row
+            force = np.asarray(reactions, frame["reactions"]["force"].dtype)
+            frame["reactions"] = dict(frame["reactions"], force=force)
         self.writer.write_frame(t, frame)
         self.writer.write_restart(host_state(state))
 

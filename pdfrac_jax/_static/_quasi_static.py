@@ -25,15 +25,16 @@ import time as _time
 from collections.abc import Callable
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._conditions import reactions
+from .._driver import compute_frame
 from .._driver._signals import stop_on_signals
 from .._errors import SceneError
 from .._fields import ENERGY_NAMES
 from .._loads import body_force
-from .._stepper import bond_update, energies
+from .._stepper import bond_update
 from ._equilibrium import _RTOL, check_static, equilibrium
 from ._qs_file import COLUMNS, QuasiStaticFile, interruption
 from ._relaxation import relax
@@ -113,12 +114,7 @@ def _solve_and_break(sim, state, external, t, relax_first, max_iterations):
         (intact, history, s.external_work + work, s.damage_energy + released),
         is_leaf=lambda x: x is None,
     )
-    return eq, s, external_new, broken, reactions(sim, eq.state)["displacement"], relaxed
-
-
-@eqx.filter_jit
-def _energies(sim, state):
-    return energies(sim, state)
+    return eq, s, external_new, broken, relaxed
 
 
 def quasi_static(
@@ -180,6 +176,7 @@ def quasi_static(
             file = QuasiStaticFile.create(output, setup, len(times), overwrite=overwrite)
     state = eqx.tree_at(lambda s: s.step, state, jnp.asarray(first, state.step.dtype))
     external = _external(sim, state, jnp.asarray(state.time, state.u.dtype))
+    no_motions = np.zeros((0, sim.lattice.dim))
     with file.writer if file else contextlib.nullcontext(), stop_on_signals() as stop:
         for k in range(first, len(times)):
             t = times[k]
@@ -191,8 +188,8 @@ def quasi_static(
                 out = _solve_and_break(sim, state, external, t_array, False, 0)
                 if not bool(out[0].converged):  # softening or a running crack: relax
                     out = _solve_and_break(sim, state, external, t_array, True, max_relaxation)
-                    relaxations += int(out[5])
-                eq, state, external, broken, mean, _ = out
+                    relaxations += int(out[4])
+                eq, state, external, broken, _ = out
                 steps += int(eq.newton_steps)
                 converged = bool(eq.converged)
                 broken_here += int(broken)
@@ -211,13 +208,18 @@ def quasi_static(
                 converged=converged,
                 relaxation_iterations=relaxations,
             )
-            energy = {key: float(v) for key, v in _energies(sim, state).items()}
+            # One frame serves the record (energies, the grips' mean displacements) and
+            # the run file (with its fields).
+            saved = file.fields if file is not None else ()
+            frame = jax.device_get(compute_frame(sim, state, saved, energies=True))
+            mean = frame["reactions"]["displacement"] if "reactions" in frame else no_motions
+            energy = {key: float(frame["energies"][key]) for key in ENERGY_NAMES[:5]}
             rows.append((reactions_k, np.asarray(mean), row, energy))
             last = largest
             if save_u:
                 fields.append(np.asarray(state.u))
             if file is not None:
-                file.write(float(t), sim, state, reactions_k, row)
+                file.write(float(t), frame, reactions_k, row, state)
             if callable(progress):
                 progress(k + 1, len(times), float(t))
             elif progress:
