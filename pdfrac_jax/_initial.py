@@ -7,11 +7,13 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from ._bond_rows import initial_bonds
 from ._conditions import hold_bonds, hold_start, protected_bonds
 from ._contact import impactor_start
 from ._jit import dispatch_jit
 from ._loads import body_force
-from ._model import bond_gamma, bond_r, force_density
+from ._model import bond_gamma, bond_r, force_density, internal_force
+from ._rows import uses_rows
 from ._state import State
 from ._stepper import Simulation, energies
 
@@ -59,15 +61,9 @@ def initial_state(
     return _initial_state(sim, u, v)
 
 
-@dispatch_jit(light=True)
-def _initial_state(sim: Simulation, u, v) -> State:
+def _initial_bonds_unrolled(sim: Simulation, u):
+    """(intact, history, force) at t = 0, offset by offset."""
     lattice, model = sim.lattice, sim.model
-    dtype = lattice.spacing.dtype
-    mask = lattice.material
-    u = jnp.where(mask, u, 0.0)
-    v = jnp.where(mask, v, 0.0)
-    if sim.motions:  # held dofs start on their condition's value at t = 0
-        u, v = hold_start(sim.motions, u, v)
     r = bond_r(lattice, u)
     law = model.degradation
     r_c = model.potential.critical_r
@@ -84,8 +80,25 @@ def _initial_state(sim: Simulation, u, v) -> State:
     intact = jnp.stack(intact)
     history = None if history0 is None else jnp.stack(history)
     gamma = bond_gamma(model, lattice, intact, history)
-    b0 = body_force(sim.loads, jnp.zeros((), dtype), u)
     force = force_density(model, lattice, r, gamma)
+    return intact, history, force
+
+
+@dispatch_jit(light=True)
+def _initial_state(sim: Simulation, u, v) -> State:
+    lattice, model = sim.lattice, sim.model
+    dtype = lattice.spacing.dtype
+    mask = lattice.material
+    u = jnp.where(mask, u, 0.0)
+    v = jnp.where(mask, v, 0.0)
+    if sim.motions:  # held dofs start on their condition's value at t = 0
+        u, v = hold_start(sim.motions, u, v)
+    b0 = body_force(sim.loads, jnp.zeros((), dtype), u)
+    if uses_rows(lattice):  # a large stencil: the passes over rows (`_rows`)
+        intact, history = initial_bonds(sim, u)
+        force = internal_force(model, lattice, u, intact, history)
+    else:
+        intact, history, force = _initial_bonds_unrolled(sim, u)
     discs = (None,) * 3
     if sim.impactors:
         discs, density = impactor_start(sim, u)

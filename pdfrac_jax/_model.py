@@ -20,6 +20,7 @@ from ._errors import SceneError
 from ._influence import AbstractInfluence, LinearInfluence
 from ._lattice import Lattice, ball_volume
 from ._potential import AbstractPotential
+from ._rows import uses_rows
 
 
 class Model(eqx.Module):
@@ -126,6 +127,8 @@ def force_coefficients(model: Model, lattice: Lattice) -> Float[Array, " bonds"]
 
 def internal_force(model: Model, lattice: Lattice, u, intact, history) -> Float[Array, "dim *grid"]:
     """The internal force density at u with a given bond state (a plain forward pass)."""
+    if uses_rows(lattice):
+        return _bond_rows.internal_force(model, lattice, u, intact, history)
     return force_density(
         model, lattice, bond_r(lattice, u), bond_gamma(model, lattice, intact, history)
     )
@@ -183,6 +186,8 @@ def pair_energy_weight(model: Model, lattice: Lattice) -> Float[Array, " bonds"]
 def elastic_energy(model: Model, lattice: Lattice, u, intact, history) -> Float[Array, ""]:
     """E = sum_x sum_y rho_eps gamma g(r) V V (J/m in 2D, J in 3D), plus the contact
     penalty's energy with contact on."""
+    if uses_rows(lattice):
+        return _rows_elastic_energy(model, lattice, u, intact, history)
     r = bond_r(lattice, u)
     gamma = bond_gamma(model, lattice, intact, history)
     w = pair_energy_weight(model, lattice)
@@ -199,6 +204,14 @@ def elastic_energy(model: Model, lattice: Lattice, u, intact, history) -> Float[
 
 def strain_energy_density(model: Model, lattice: Lattice, u, intact, history):
     """W(x) = sum_y rho_eps gamma g(r) V_y (J/m^3), seed eq. (energydensity)."""
+    if uses_rows(lattice):
+        V = lattice.node_volume()
+
+        def terms(r, gamma, ends, bonds, consts):
+            return (consts[3] / (2.0 * V) * gamma * model.potential.g(r),)
+
+        (W,) = _bond_rows.bond_sums(model, lattice, u, intact, history, terms, ("add",))
+        return jnp.where(lattice.material, W, 0.0)
     r = bond_r(lattice, u)
     gamma = bond_gamma(model, lattice, intact, history)
     rho = kernel(model, lattice) * lattice.node_volume()
@@ -208,15 +221,33 @@ def strain_energy_density(model: Model, lattice: Lattice, u, intact, history):
 
 def strain_concentration(model: Model, lattice: Lattice, u, intact: Bool[Array, "..."]):
     """Z(x) = max over intact bonds at x of r / r_c (seed eq. (Z)); 0 where no bond is left."""
-    r = bond_r(lattice, u)
     r_c = model.potential.critical_r
-    vals = [jnp.where(intact[k], r[k] / r_c, -jnp.inf) for k in range(len(r))]
-    z = lattice.to_nodes(vals, reduce="max")
+    if uses_rows(lattice):
+
+        def terms(r, gamma, ends, bonds, consts):
+            return (jnp.where(bonds[0], r / r_c, -jnp.inf),)
+
+        (z,) = _bond_rows.bond_sums(
+            model, lattice, u, intact, None, terms, ("max",), with_gamma=False
+        )
+    else:
+        r = bond_r(lattice, u)
+        vals = [jnp.where(intact[k], r[k] / r_c, -jnp.inf) for k in range(len(r))]
+        z = lattice.to_nodes(vals, reduce="max")
     return jnp.where(jnp.isfinite(z) & lattice.material, z, 0.0)
 
 
 def node_damage(model: Model, lattice: Lattice, intact, history):
     """Fraction of a node's bond weight J(|xi|/eps) lost (pre-crack bonds count as broken)."""
+    if uses_rows(lattice):
+
+        def terms(r, gamma, ends, bonds, consts):
+            weight = jnp.where(ends[0] & ends[1], consts[4], 0.0)
+            return (weight, weight * (1.0 - gamma))
+
+        u = jnp.zeros((lattice.dim,) + lattice.shape, lattice.spacing.dtype)
+        total, lost = _bond_rows.bond_sums(model, lattice, u, intact, history, terms, ("add",) * 2)
+        return jnp.where(total > 0, lost / jnp.where(total > 0, total, 1.0), 0.0)
     gamma = bond_gamma(model, lattice, intact, history)
     in_body = lattice.bonds_in_body()
     J = model.influence(lattice.bond_lengths() / lattice.horizon)
@@ -235,8 +266,20 @@ def failure_and_process_zone(model: Model, lattice: Lattice, intact, history):
     are excluded (they never carried energy). P = sum over degrading bonds (0 < gamma < 1)
     of rho_eps C^+ (1 - gamma) V V.
     """
+    C_plus = model.potential.C_plus
+    if uses_rows(lattice):
+
+        def terms(r, gamma, ends, bonds, consts):
+            w = consts[3] * C_plus
+            failed = w * (bonds[2] & ~bonds[0]).astype(gamma.dtype)
+            process = w * jnp.where(bonds[0] & (gamma < 1.0), 1.0 - gamma, 0.0)
+            return ((failed, None), (process, None))
+
+        u = jnp.zeros((lattice.dim,) + lattice.shape, lattice.spacing.dtype)
+        sums = _bond_rows.bond_sums(model, lattice, u, intact, history, terms, ("add",) * 2)
+        return tuple(jnp.sum(x) for x in sums)
     gamma = bond_gamma(model, lattice, intact, history)
-    w = pair_energy_weight(model, lattice) * model.potential.C_plus
+    w = pair_energy_weight(model, lattice) * C_plus
     dtype = lattice.spacing.dtype
     failed = sum(
         w[k] * jnp.sum((lattice.intact0[k] & ~intact[k]).astype(dtype)) for k in range(len(gamma))
@@ -246,3 +289,19 @@ def failure_and_process_zone(model: Model, lattice: Lattice, intact, history):
         for k in range(len(gamma))
     )
     return failed, process
+
+
+def _rows_elastic_energy(model: Model, lattice: Lattice, u, intact, history):
+    def terms(r, gamma, ends, bonds, consts):
+        w = consts[3]
+        value = w * gamma * model.potential.g(r)
+        if model.contact is not None:
+            in_body = ends[0] & ends[1]
+            value = value + w * model.contact.energy(model.potential, r, consts[5], gamma, in_body)
+        return ((value, None),)
+
+    (E,) = _bond_rows.bond_sums(model, lattice, u, intact, history, terms, ("add",))
+    return jnp.sum(E)
+
+
+from . import _bond_rows  # noqa: E402  (it reads this module's coefficients)

@@ -5,6 +5,7 @@ import jax.numpy as jnp
 from jax import lax
 from jaxtyping import Array, Float, Int
 
+from ._bond_rows import step_bond_pass
 from ._conditions import (
     NoFailRegion,
     PrescribedMotion,
@@ -18,13 +19,8 @@ from ._errors import SceneError
 from ._jit import dispatch_jit
 from ._lattice import Lattice
 from ._loads import BodyForce, body_force
-from ._model import (
-    Model,
-    bond_r,
-    elastic_energy,
-    force_density,
-    pair_energy_weight,
-)
+from ._model import Model, bond_r, elastic_energy, force_density, pair_energy_weight
+from ._rows import uses_rows
 from ._state import State
 
 
@@ -159,6 +155,8 @@ def bond_update(sim: Simulation, u, intact, history):
     node (None without energy tracking)."""
     model, lattice, dt = sim.model, sim.lattice, sim.dt
     law = model.degradation
+    if uses_rows(lattice):  # a large stencil: the scan over rows (`_rows`)
+        return step_bond_pass(sim, u, intact, history)
     r_c = model.potential.critical_r
     # Bonds on the extended domain (grid + halo, no bonds in the halo): the force then
     # reads reverse bonds by slicing instead of padding each bond array (-23% per step).

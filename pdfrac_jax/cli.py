@@ -113,9 +113,13 @@ def _cmd_bench(args) -> int:
         bench_memory,
         bench_paper_run,
         bench_scale,
+        bench_stencil,
         bench_sweep,
     )
 
+    if args.stencil:
+        bench_stencil(steps=args.steps if args.steps != 50 else 10)
+        return 0
     if args.scale:
         bench_scale()
         return 0
@@ -262,6 +266,11 @@ def main(argv=None) -> int:
         "--memory",
         action="store_true",
         help="instead: peak memory of runs against the estimate checked before a build",
+    )
+    p.add_argument(
+        "--stencil",
+        action="store_true",
+        help="instead: compile time and ms/step as the horizon grows (2D m = 3..10, 3D m = 2..5)",
     )
     p.add_argument(
         "--scale",

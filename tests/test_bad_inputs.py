@@ -86,11 +86,12 @@ def test_wide_stencil_warns_with_a_compile_estimate_before_compiling(monkeypatch
 
     scene = pf.Scene.from_dict(scene_dict({"grid.horizon": 0.1}))  # m = 50 at h = 2 mm
     est = estimate_size(scene)
-    assert est["offsets"] == 3912 and est["compile_s"] > 300
+    # 3912 half offsets in rows of 99 slots (docs: Performance): seconds to compile.
+    assert est["offsets"] == 3912 and 5 < est["compile_s"] < 20
     # The warning comes before anything is built; a refusal by the memory check (forced
-    # here, so that the test never compiles for minutes) then stops the build.
+    # here, so that the test never builds 3912 bond arrays) then stops the build.
     monkeypatch.setenv("PDFRAC_MEMORY_BYTES", "1")
-    with pytest.warns(UserWarning, match=r"3912 half offsets: compiling the step will take"):
+    with pytest.warns(UserWarning, match=r"3912 half offsets: each step costs ~326x the seed's"):
         with pytest.raises(pf.SceneError, match="this scene needs about"):
             scene.build()
 

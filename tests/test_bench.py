@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import pdfrac_jax as pf
-from pdfrac_jax.bench import NumpyStepper, measure_step, paper_like_scene
+from pdfrac_jax.bench import NumpyStepper, bench_stencil, measure_step, paper_like_scene
 
 
 def test_numpy_baseline_matches_the_solver_over_steps():
@@ -70,3 +70,11 @@ def test_sweep_bench_rows():
     rows = bench_sweep(scenes=("small",), sizes=(2,), steps=2, repeats=1)
     assert len(rows) == 1 and rows[0]["n"] == 2
     assert rows[0]["single_ms"] > 0 and rows[0]["batch_ms"] > 0
+
+
+def test_stencil_bench_row():
+    import io
+
+    (row,) = bench_stencil(cases=((2, 5.0),), steps=2, stream=io.StringIO())
+    assert row["offsets"] == 34 and row["rows"] and row["nodes"] == 480 * 240
+    assert row["compile_s"] > 0 and row["ms"] > 0 and row["ns_per_bond"] > 0

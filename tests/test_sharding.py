@@ -21,6 +21,19 @@ import pdfrac_jax as pf
 from pdfrac_jax.scene import load_scene
 
 out = {"devices": jax.device_count()}
+
+
+def same_state(sol, ref):
+    return {f: bool(np.array_equal(np.asarray(getattr(sol.state, f)),
+                                   np.asarray(getattr(ref.state, f))))
+            for f in ("u", "v", "a", "intact")}
+
+
+def broken(ref, setup):
+    return int((~np.asarray(ref.state.intact)
+                & np.asarray(setup.simulation.lattice.intact0)).sum())
+
+
 for precision, counts in plan["grid"]:
     d = load_scene("small").to_dict()
     d["precision"] = precision
@@ -29,9 +42,7 @@ for precision, counts in plan["grid"]:
     ref = pf.solve(setup)
     for n in counts:
         sol = pf.solve(setup, devices=n)
-        same = {f: bool(np.array_equal(np.asarray(getattr(sol.state, f)),
-                                       np.asarray(getattr(ref.state, f))))
-                for f in ("u", "v", "a", "intact")}
+        same = same_state(sol, ref)
         same["u frames"] = bool(np.array_equal(sol.fields["u"], ref.fields["u"]))
         scale = max(float(np.max(np.abs(v))) for v in ref.energies.values())
         rel = max(float(np.max(np.abs(sol.energies[k] - ref.energies[k]))) / scale
@@ -41,19 +52,26 @@ for precision, counts in plan["grid"]:
                       for k in ("damage", "W", "Z"))
         out[f"grid {precision} {n}"] = dict(same=same, energy_rel=rel, derived_rel=derived,
                                             broken=int((~np.asarray(ref.state.intact)).sum()))
+if plan["wide"]:  # m = 5: the step as a scan over rows of offsets
+    d = load_scene("small").to_dict()
+    d["precision"], d["grid"]["horizon"] = "float64", 5 * d["grid"]["spacing"]
+    d["time"]["end"] = 60e-6
+    setup = pf.Scene.from_dict(d).build()
+    ref = pf.solve(setup)
+    for n in plan["wide"]:
+        sol = pf.solve(setup, devices=n)
+        out[f"wide {n}"] = dict(same=same_state(sol, ref), broken=broken(ref, setup),
+                                offsets=len(setup.simulation.lattice.offsets))
 held = pf.Scene.from_toml("held_plate.toml").build()  # motions, traction, no-fail
 ref = pf.solve(held)
 for n in plan["held"]:
     sol = pf.solve(held, devices=n)
     out[f"held {n}"] = dict(
-        same={f: bool(np.array_equal(np.asarray(getattr(sol.state, f)),
-                                     np.asarray(getattr(ref.state, f))))
-              for f in ("u", "v", "a", "intact")},
+        same=same_state(sol, ref),
         reactions=max(float(np.max(np.abs(sol.reactions[k]["force"] - ref.reactions[k]["force"])
                                     / np.max(np.abs(ref.reactions[k]["force"]))))
                       for k in ref.reactions),
-        broken=int((~np.asarray(ref.state.intact)
-                    & np.asarray(held.simulation.lattice.intact0)).sum()),
+        broken=broken(ref, held),
     )
 try:
     pf.solve(load_scene("small").build(), devices=3)
@@ -75,8 +93,13 @@ print("RESULT " + json.dumps(out))
 
 # The default suite splits float64 runs (float32 at 2 devices is the command-line test
 # below), the held plate at 4 and a sweep at 2; the rest runs under `pytest -m slow`.
-QUICK = {"grid": [["float64", [2, 4]]], "held": [4], "sweep": [2]}
-FULL = {"grid": [["float64", [2, 4]], ["float32", [2, 4]]], "held": [2, 4], "sweep": [2, 4]}
+QUICK = {"grid": [["float64", [2, 4]]], "held": [4], "sweep": [2], "wide": [2]}
+FULL = {
+    "grid": [["float64", [2, 4]], ["float32", [2, 4]]],
+    "held": [2, 4],
+    "sweep": [2, 4],
+    "wide": [2, 4],
+}
 
 
 def _run_child(plan):
@@ -134,6 +157,13 @@ def test_held_pushed_plate_split_along_x_is_bit_identical(request, n):
     r = request.getfixturevalue("result" if n == 4 else "full_result")[f"held {n}"]
     assert r["broken"] > 0 and all(r["same"].values()), r
     assert r["reactions"] < 2e-6  # sums over the held nodes: the order of summation
+
+
+@pytest.mark.parametrize("n", [pytest.param(n, marks=_slow_unless(n == 2)) for n in (2, 4)])
+def test_wide_stencil_split_along_x_is_bit_identical(request, n):
+    """m = 5 (34 half offsets, the scan over rows): its halo of 3 p exchanged too."""
+    r = request.getfixturevalue("result" if n == 2 else "full_result")[f"wide {n}"]
+    assert r["offsets"] == 34 and r["broken"] > 100 and all(r["same"].values()), r
 
 
 def test_a_grid_that_does_not_split_evenly_is_refused(result):

@@ -247,12 +247,14 @@ def n_batches(n_members: int, size: int) -> int:
 def _member_bytes(setup) -> float:
     """Estimated peak bytes one more member adds to a batch (the scene estimate, less
     the fixed cost of Python, JAX and compilation)."""
-    from ..scene._size import BASE_BYTES, COMPILE_BYTES_PER_OFFSET, estimate
+    from ..scene._size import BASE_BYTES, compile_bytes, estimate
 
     lattice = setup.simulation.lattice
     if setup.scene is not None:
         est = estimate(setup.scene, lattice.spacing.dtype.itemsize)
-        return est["peak_bytes"] - BASE_BYTES - COMPILE_BYTES_PER_OFFSET * est["offsets"]
+        scene = setup.scene
+        ratio = scene.grid.horizon / scene.grid.spacing
+        return est["peak_bytes"] - BASE_BYTES - compile_bytes(ratio, lattice.dim)
     leaves = jax.tree_util.tree_leaves((setup.simulation, setup.state))
     return 4.0 * sum(x.nbytes for x in leaves)
 

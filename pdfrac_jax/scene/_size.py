@@ -9,20 +9,42 @@ import numpy as np
 
 from .._errors import SceneError
 from .._lattice import grid_shape, half_offsets
+from .._rows import ROW_MIN_OFFSETS, row_plan
 
 # Peak memory of a run, fitted to the measured peak RSS of 200-step runs (README, "What
 # a run needs": 5e3 to 9.4e5 nodes, m = 3 to 8, float32 and float64; within 15%): per
 # node and half bond the state, lattice and step temporaries (bond strains, slopes,
 # degradation factors on the padded grid, the scan's double buffer), as (bytes,
-# multiples of the float size b); per half offset the compilation of the unrolled step.
+# multiples of the float size b); per unit the compilation of the step (see below).
 BYTES_PER_BOND = (24.0, 3.0)
 BYTES_PER_NODE = (0.0, 10.0)
 COMPILE_BYTES_PER_OFFSET = 4.5 * 2**20
 BASE_BYTES = 380 * 2**20  # Python, JAX and XLA themselves
-# Compiling a step unrolls its half-offset loop: seconds per half offset, measured
-# (see the README); a warning from this many half offsets on.
+# Compiling a step unrolls its half-offset loop below ROW_MIN_OFFSETS (seconds per half
+# offset, measured: see the README); from there on a scan over rows unrolls a row's
+# slots (`pdfrac bench --stencil`: 1.8 s at 9 slots, 2.6 s at 19, 7.8 s at 69). A
+# warning from this many half offsets on: each step costs ~n / 12 of the seed's m = 3.
 COMPILE_S_PER_OFFSET = 0.11
+COMPILE_S_ROWS = (1.0, 0.1)  # (s, s per slot)
 WARN_OFFSETS = 100
+
+
+def compile_units(ratio: float, dim: int) -> tuple[int, str]:
+    """What compiling the step grows with: (half offsets, "offsets") unrolled, or (the
+    slots of a row, "slots") on rows (`pdfrac_jax._rows`)."""
+    n = offset_count(ratio, dim)
+    if n < ROW_MIN_OFFSETS:
+        return n, "offsets"
+    if ratio <= 64:
+        return len(row_plan(half_offsets(ratio, dim)).slots), "slots"
+    return (int(2 * ratio) if dim == 2 else int(math.pi * ratio**2)), "slots"
+
+
+def compile_seconds(ratio: float, dim: int) -> float:
+    units, kind = compile_units(ratio, dim)
+    if kind == "offsets":
+        return COMPILE_S_PER_OFFSET * units
+    return COMPILE_S_ROWS[0] + COMPILE_S_ROWS[1] * units
 
 
 def available_memory() -> int | None:
@@ -60,15 +82,21 @@ def estimate(scene, itemsize: int) -> dict:
     h = scene.grid.spacing
     shape = grid_shape(scene.body.build(), h)
     nodes = math.prod(shape)
-    n_off = offset_count(scene.grid.horizon / h, len(shape))
+    ratio = scene.grid.horizon / h
+    n_off = offset_count(ratio, len(shape))
     per_node = n_off * (BYTES_PER_BOND[0] + BYTES_PER_BOND[1] * itemsize)
     per_node += BYTES_PER_NODE[0] + BYTES_PER_NODE[1] * itemsize
     return dict(
         nodes=nodes,
         offsets=n_off,
-        peak_bytes=BASE_BYTES + COMPILE_BYTES_PER_OFFSET * n_off + nodes * per_node,
-        compile_s=COMPILE_S_PER_OFFSET * n_off,
+        peak_bytes=BASE_BYTES + compile_bytes(ratio, len(shape)) + nodes * per_node,
+        compile_s=compile_seconds(ratio, len(shape)),
     )
+
+
+def compile_bytes(ratio: float, dim: int) -> float:
+    """Memory the step's compilation takes (B): per unit it unrolls."""
+    return COMPILE_BYTES_PER_OFFSET * compile_units(ratio, dim)[0]
 
 
 def estimate_size(scene) -> dict:
@@ -90,9 +118,8 @@ def check_size(scene, dtype) -> dict:
         ratio = scene.grid.horizon / scene.grid.spacing
         warnings.warn(
             f"grid.horizon / grid.spacing = {ratio:.3g} gives {est['offsets']} half offsets: "
-            f"compiling the step will take about {est['compile_s'] / 60:.1f} min (and each step "
-            f"~{est['offsets'] / offset_count(3.0, 2):.0f}x the cost of the seed's m = 3); "
-            "m = 3 to 6 is usual.",
+            f"each step costs ~{est['offsets'] / offset_count(3.0, 2):.0f}x the seed's m = 3 "
+            f"(compiling it about {est['compile_s']:.0f} s); m = 3 to 6 is usual.",
             stacklevel=3,
         )
     gib = 2**30

@@ -1,0 +1,81 @@
+"""`pdfrac bench --stencil`: compile time and step time as the stencil grows, in 2D and 3D.
+
+One child process per row (a cold compile, no persistent cache): the paper-like plate
+(480 x 240 nodes) at eps = m h, and a 3D block of 48^3 nodes (110 k, as the plate's
+115 k) with the same glass, float32, no loads, a small random initial displacement.
+`compile_s` is the first call of `steps` steps less a steady call; the path says whether
+the step ran unrolled per half offset or as the scan over rows (`pdfrac_jax._rows`).
+"""
+
+from .._child import run_child
+
+_CHILD = r"""
+import json, sys, time
+import jax, jax.numpy as jnp, numpy as np
+import pdfrac_jax as pf
+from pdfrac_jax.bench import paper_like_scene
+dim, m, steps = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
+h = 2e-3
+if dim == 2:
+    d = paper_like_scene(480, 240, "float32").to_dict()
+    d["grid"]["horizon"] = m * h
+    d["time"].pop("dt")
+    sim = pf.Scene.from_dict(d).build().simulation
+else:
+    n = 48
+    lattice = pf.Lattice.create(np.ones((n,) * 3, bool), h, m * h, dtype=jnp.float32)
+    J = pf.LinearInfluence()
+    C = float(pf.calibrate.bond_energy_for(135.0, J, 3))  # glass: Gc 135 J/m^2, E 72 GPa
+    beta = float(pf.calibrate.bond_stiffness_for(72e9 / 2.5, J, 3)) / (2 * C)
+    rho = 2440.0
+    model = pf.Model(pf.ExponentialPotential(C, beta), rho)
+    dt = 0.5 * float(pf.stable_time_step(model, lattice))
+    sim = pf.Simulation(model, lattice, (), jnp.asarray(dt, jnp.float32))
+u0 = 1e-7 * np.random.default_rng(0).standard_normal((dim,) + sim.lattice.shape)
+state = pf.initial_state(sim, u0.astype(np.float32))
+t0 = time.perf_counter()
+state = jax.block_until_ready(pf.advance(sim, state, steps))
+first = time.perf_counter() - t0
+times = []
+for _ in range(3):
+    t0 = time.perf_counter()
+    state = jax.block_until_ready(pf.advance(sim, state, steps))
+    times.append(time.perf_counter() - t0)
+steady = float(np.median(times))
+bonds = int(np.asarray(sim.lattice.intact0).sum())
+try:
+    from pdfrac_jax._rows import uses_rows
+    rows = uses_rows(sim.lattice)
+except ImportError:  # a version before the rows
+    rows = False
+print("RESULT " + json.dumps(dict(
+    dim=dim, m=m, offsets=len(sim.lattice.offsets), nodes=sim.lattice.n_nodes, bonds=bonds,
+    compile_s=first - steady, ms=1e3 * steady / steps, ns_per_bond=1e9 * steady / steps / bonds,
+    rows=rows)))
+"""
+
+CASES = ((2, 3.0), (2, 4.0), (2, 5.0), (2, 6.0), (2, 8.0), (2, 10.0), (3, 2.0), (3, 3.0))
+CASES_3D_LARGE = ((3, 4.0), (3, 5.0))
+
+
+def bench_stencil(cases=CASES + CASES_3D_LARGE, steps=10, stream=None) -> list[dict]:
+    """Rows {dim, m, offsets, nodes, bonds, compile_s, ms, ns_per_bond, rows}, one child
+    process each (float32)."""
+
+    def out(line):
+        print(line, file=stream, flush=True)
+
+    out(
+        f"{'dim':>3s} {'m':>5s} {'offsets':>7s} {'nodes':>8s} {'path':>8s} "
+        f"{'compile s':>9s} {'ms/step':>9s} {'ns/bond':>8s}"
+    )
+    rows = []
+    for dim, m in cases:
+        row = run_child(_CHILD, (dim, m, steps), what=f"bench --stencil {dim}D m = {m}")
+        rows.append(row)
+        path = "rows" if row["rows"] else "unrolled"
+        out(
+            f"{dim:3d} {m:5.1f} {row['offsets']:7d} {row['nodes']:8d} {path:>8s} "
+            f"{row['compile_s']:9.2f} {row['ms']:9.2f} {row['ns_per_bond']:8.2f}"
+        )
+    return rows
