@@ -87,6 +87,32 @@ def step_bond_pass(sim, u, intact, history):
     return new_intact, new_history, force, released
 
 
+def stepped_force(sim, u, intact, history):
+    """The force `step_bond_pass` computed at u from the bonds it left (intact, history),
+    bit for bit: the same per-bond expression and slope function (the reversible
+    adjoint's fixed-point reversal needs the forward run's integers back)."""
+    model, lattice = sim.model, sim.lattice
+    law, potential = model.degradation, model.potential
+    r_c = potential.critical_r
+
+    def body(ends, bonds, consts):
+        e, inv_sqrt_L, coef, _ = consts
+        r = _r(lattice, ends[0], e, inv_sqrt_L)
+        gam = law.gamma(bonds[0], bonds[1], r_c).astype(u.dtype)
+        slope = potential.g_and_dg(r)[1] if sim.track_energy else potential.dg(r)
+        return (), (coef * gam * slope,)
+
+    _, (force,) = over_bonds(
+        lattice,
+        body,
+        nodes=(u,),
+        bonds=(intact, history),
+        constants=_constants(model, lattice),
+        reduce=("div",),
+    )
+    return force
+
+
 def internal_force(model, lattice, u, intact, history):
     """The internal force density at u with a given bond state, on rows."""
     law, potential = model.degradation, model.potential

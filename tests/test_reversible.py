@@ -97,6 +97,37 @@ def test_reversal_is_exact_through_fracture_in_float32(model, n_steps):
     assert int(jnp.sum(setup.state.intact)) > 0
 
 
+def _wide(precision):
+    """The small plate at m = 5: 34 half offsets, the step as the scan over rows."""
+    data = pf.load_scene("small").to_dict()
+    data["precision"], data["grid"]["horizon"] = precision, 5 * data["grid"]["spacing"]
+    return pf.Scene.from_dict(data).build()
+
+
+def test_reversal_is_exact_with_a_wide_stencil():
+    # The backward pass reads the force by the rows' own expression: with the unrolled
+    # one it missed the forward states by 3.6e-2 of the largest |u| over 400 steps.
+    setup = _wide("float32")
+    assert len(setup.simulation.lattice.offsets) == 34
+    steps, difference = reversal_error(setup, 400, 100)
+    assert float(jnp.max(difference)) == 0.0
+
+
+@pytest.mark.slow
+def test_reversible_gradient_with_a_wide_stencil_meets_autodiff():
+    setup = _wide("float64")
+    observables = {"K": pf.Energy("kinetic"), "D": pf.DamageIntegral()}
+
+    def loss(theta, **options):
+        run = with_factors(setup, {"load": theta[0], "beta": theta[1]})
+        out = pf.observe(run, observables, every=20, n_steps=120, **options)
+        return jnp.sum(out["K"]) + 1e3 * jnp.sum(out["D"])
+
+    theta = jnp.asarray([1.0, 1.0])
+    reversible = jax.grad(lambda t: loss(t, adjoint=pf.ReversibleAdjoint()))(theta)
+    np.testing.assert_allclose(reversible, jax.grad(loss)(theta), rtol=5e-8)  # 2.0e-8
+
+
 def test_a_compiled_float32_gradient_of_a_fitted_load_meets_the_forward_states():
     # Under jit (64-bit JAX on, as here) XLA fused the fitted field (field x factor) into
     # the forward and backward loops differently, and the rebuilt states missed the

@@ -18,7 +18,9 @@ import jax
 import jax.numpy as jnp
 from jax import lax
 
+from .._bond_rows import stepped_force
 from .._model import bond_divergence, bond_r, force_coefficients, pair_energy_weight
+from .._rows import uses_rows
 
 
 def bond_parameters(sim):
@@ -143,9 +145,12 @@ def reverse_bond_pass(
         if h_bar is not None:
             cot_hist_old_k.append(lattice.interior(h_bar))
     # The force by the forward step's own expression (`bond_divergence` of the same
-    # magnitudes): any other grouping rounds differently, and the fixed-point reversal
-    # needs the forward's integers back.
-    force = bond_divergence(lattice, mags)
+    # magnitudes, or the rows' pass for a wide stencil): any other grouping rounds
+    # differently, and the fixed-point reversal needs the forward's integers back.
+    if uses_rows(lattice):
+        force = stepped_force(sim, u, lattice.interior(intact_ext), history)
+    else:
+        force = bond_divergence(lattice, mags)
     # r's cotangents stored once per bond: read inline, XLA redid the whole per-bond
     # transpose for each component and each end of the bond (20 ms a step on the paper grid).
     stored = lax.optimization_barrier(jnp.stack(cot_r))
