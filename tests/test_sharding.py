@@ -91,9 +91,10 @@ print("RESULT " + json.dumps(out))
 """
 
 
-# The default suite splits float64 runs (float32 at 2 devices is the command-line test
-# below), the held plate at 4 and a sweep at 2; the rest runs under `pytest -m slow`.
-QUICK = {"grid": [["float64", [2, 4]]], "held": [4], "sweep": [2], "wide": [2]}
+# The default suite splits the float64 plate and the wide stencil at 2 devices (float32
+# at 2 is the command-line test below), the held plate at 4 and a sweep at 2; the rest
+# runs under `pytest -m slow`.
+QUICK = {"grid": [["float64", [2]]], "held": [4], "sweep": [2], "wide": [2]}
 FULL = {
     "grid": [["float64", [2, 4]], ["float32", [2, 4]]],
     "held": [2, 4],
@@ -134,13 +135,14 @@ def _slow_unless(quick):
 @pytest.mark.parametrize(
     "precision, n",
     [
-        pytest.param(p, n, marks=_slow_unless(p == "float64"))
+        pytest.param(p, n, marks=_slow_unless(p == "float64" and n == 2))
         for p in ("float64", "float32")
         for n in (2, 4)
     ],
 )
 def test_grid_split_along_x_is_bit_identical(request, precision, n):
-    result = request.getfixturevalue("result" if precision == "float64" else "full_result")
+    quick = precision == "float64" and n == 2
+    result = request.getfixturevalue("result" if quick else "full_result")
     assert result["devices"] == 4
     r = result[f"grid {precision} {n}"]
     assert r["broken"] > 100  # the run fractures: the bond state crosses the slabs too
