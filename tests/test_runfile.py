@@ -44,31 +44,36 @@ def test_kill_at_random_moments_then_resume_is_bit_identical(long_run, tmp_path)
     cache = long_run["cache"]
     args = ["run", str(long_run["scene"]), "-o", str(out), "--restart-every", "0"]
     completed, delays, frames_left = False, [], []
-    for attempt in range(kills + 1):
-        if attempt == 0 or not out.exists():
+    total = len(ref["time"])
+    scale = 1.0  # of the late kills' window: halved if a run finished before one landed
+    kills_made = 0
+    for _ in range(kills + 4):
+        landed = any(0 < n < total for n in frames_left)
+        fresh = not out.exists()
+        if fresh:
             command = pdfrac_command(*args, "--overwrite", cache=cache)
         else:
             command = pdfrac_command(
                 "run", "--resume", str(out), "--restart-every", "0", cache=cache
             )
         proc = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
-        if attempt < kills:
-            if attempt == 0:
+        if kills_made < kills or not landed:
+            if fresh:
                 wait_for(out)
             # A resumed run starts the process again (imports, the cached compile): the
             # later kills fall at 40-95% of the reference run's wall time (1.5-4 s on the
             # machine this was written on, twice that on a slower one).
-            late = rng.uniform(0.4, 0.95) * long_run["wall"]
-            delay = rng.uniform(0.0, 0.8) if attempt == 0 else late
+            late = rng.uniform(0.4, 0.95) * long_run["wall"] * scale
+            delay = rng.uniform(0.0, 0.8) if fresh else late
             delays.append(round(delay, 3))
             time.sleep(delay)
             proc.send_signal(signal.SIGKILL)
+            kills_made += 1
         _, err = proc.communicate(timeout=300)
-        if proc.returncode == 0:
-            completed = True
-            break
-        assert proc.returncode == -signal.SIGKILL, err
-        if out.exists():
+        finished = proc.returncode == 0
+        if not finished:
+            assert proc.returncode == -signal.SIGKILL, err
+        if out.exists() and not finished:
             # What a kill leaves is readable, marked incomplete, and every frame in it
             # equals the uninterrupted run's (durable as written).
             run = pf.read_run(str(out))
@@ -80,15 +85,19 @@ def test_kill_at_random_moments_then_resume_is_bit_identical(long_run, tmp_path)
                 values = f["fields/damage/values"][:n_damage]
             assert values.tobytes() == ref["fields/damage/values"][:n_damage].tobytes()
             if run.completed:  # the kill came after the run had closed its file
-                assert n == len(ref["time"])
+                assert n == total
+                finished = True
+        if finished:
+            if any(0 < n < total for n in frames_left):
                 completed = True
                 break
+            # It finished before any kill landed mid-run (on a loaded machine the
+            # reference ran slower than this run): start again and kill sooner.
+            out.unlink()
+            scale /= 2
     if not completed:  # the last kill came too late to matter: finish the run
-        subprocess.run(
-            pdfrac_command("run", "--resume", str(out), cache=cache),
-            check=True,
-            capture_output=True,
-        )
+        finish = ("run", "--resume", str(out)) if out.exists() else (*args, "--overwrite")
+        subprocess.run(pdfrac_command(*finish, cache=cache), check=True, capture_output=True)
     print(f"kill delays (s): {delays}; frames in the file after each kill: {frames_left}")
     assert any(0 < n < len(ref["time"]) for n in frames_left)  # a kill landed mid-run
     assert_same_datasets(long_run["reference"], out)
