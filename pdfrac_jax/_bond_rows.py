@@ -29,10 +29,14 @@ def _r(lattice, u_ends, e, inv_sqrt_L):
     return sum(e[c] * (far[c] - near[c]) for c in range(lattice.dim)) * inv_sqrt_L
 
 
-def _contact_slope(model, r, gamma, material_ends, onset):
-    law = model.contact
-    near, far = material_ends
-    return law.slope(model.potential, r, onset, gamma, near & far)
+def _magnitude(model, coef, gamma, slope, r, contact):
+    """A bond's force magnitude coef gamma g'(r), plus the contact penalty's where
+    `contact` = (material ends, onset) is given (None without contact)."""
+    mag = coef * gamma * slope
+    if contact is None:
+        return mag
+    (near, far), onset = contact
+    return mag + coef * model.contact.slope(model.potential, r, onset, gamma, near & far)
 
 
 def _contact_inputs(model, lattice):
@@ -68,10 +72,8 @@ def step_bond_pass(sim, u, intact, history):
             terms = ((w * (gam_old - gam) * energy, None),)
         else:
             slope = potential.dg(r)
-        mag = coef * gam * slope
-        if contact_nodes:
-            mag = mag + coef * _contact_slope(model, r, gam, ends[1], extra[0])
-        return (ok, hist), (mag,) + terms
+        contact = (ends[1], extra[0]) if contact_nodes else None
+        return (ok, hist), (_magnitude(model, coef, gam, slope, r, contact),) + terms
 
     reduce = ("div",) + (("add",) if sim.track_energy else ())
     (new_intact, new_history), fields = over_bonds(
@@ -91,31 +93,16 @@ def stepped_force(sim, u, intact, history):
     """The force `step_bond_pass` computed at u from the bonds it left (intact, history),
     bit for bit: the same per-bond expression and slope function (the reversible
     adjoint's fixed-point reversal needs the forward run's integers back)."""
-    model, lattice = sim.model, sim.lattice
+    potential = sim.model.potential
+    slope = (lambda r: potential.g_and_dg(r)[1]) if sim.track_energy else potential.dg
+    return internal_force(sim.model, sim.lattice, u, intact, history, slope=slope)
+
+
+def internal_force(model, lattice, u, intact, history, *, slope=None):
+    """The internal force density at u with a given bond state, on rows; `slope` is the
+    function that gives g'(r) (default the potential's `dg`)."""
     law, potential = model.degradation, model.potential
-    r_c = potential.critical_r
-
-    def body(ends, bonds, consts):
-        e, inv_sqrt_L, coef, _ = consts
-        r = _r(lattice, ends[0], e, inv_sqrt_L)
-        gam = law.gamma(bonds[0], bonds[1], r_c).astype(u.dtype)
-        slope = potential.g_and_dg(r)[1] if sim.track_energy else potential.dg(r)
-        return (), (coef * gam * slope,)
-
-    _, (force,) = over_bonds(
-        lattice,
-        body,
-        nodes=(u,),
-        bonds=(intact, history),
-        constants=_constants(model, lattice),
-        reduce=("div",),
-    )
-    return force
-
-
-def internal_force(model, lattice, u, intact, history):
-    """The internal force density at u with a given bond state, on rows."""
-    law, potential = model.degradation, model.potential
+    slope = potential.dg if slope is None else slope
     r_c = potential.critical_r
     contact_nodes, contact_consts = _contact_inputs(model, lattice)
 
@@ -123,12 +110,10 @@ def internal_force(model, lattice, u, intact, history):
         e, inv_sqrt_L, coef, _ = consts[:4]
         r = _r(lattice, ends[0], e, inv_sqrt_L)
         gam = law.gamma(bonds[0], bonds[1], r_c).astype(u.dtype)
-        mag = coef * gam * potential.dg(r)
-        if contact_nodes:
-            mag = mag + coef * _contact_slope(model, r, gam, ends[1], consts[4])
-        return (), (mag,)
+        contact = (ends[1], consts[4]) if contact_nodes else None
+        return (), (_magnitude(model, coef, gam, slope(r), r, contact),)
 
-    _, fields = over_bonds(
+    _, (force,) = over_bonds(
         lattice,
         body,
         nodes=(u,) + contact_nodes,
@@ -136,7 +121,7 @@ def internal_force(model, lattice, u, intact, history):
         constants=_constants(model, lattice) + contact_consts,
         reduce=("div",),
     )
-    return fields[0]
+    return force
 
 
 def initial_bonds(sim, u):
@@ -172,24 +157,27 @@ def bond_sums(model, lattice, u, intact, history, terms, reduce, *, with_gamma=T
     `terms(r, gamma, material_ends, bonds, consts)` gives one value per entry of `reduce`
     (as `over_bonds` takes them); bonds = (intact, history, intact0), consts = (e,
     1/sqrt(L), force coefficient, pair energy weight, J(L/eps)[, contact onset]) of the
-    offset; gamma is None with `with_gamma=False` (for a law with a history, without it).
+    offset; r is None for u = None (fields of the bond state alone), gamma None with
+    `with_gamma=False` (for a law with a history, without it).
     """
     r_c = model.potential.critical_r
+    dtype = lattice.spacing.dtype
+    displaced = () if u is None else (u,)
 
     def body(ends, bonds, consts):
         e, inv_sqrt_L = consts[:2]
-        r = _r(lattice, ends[0], e, inv_sqrt_L)
+        r = _r(lattice, ends[0], e, inv_sqrt_L) if displaced else None
         gam = None
         if with_gamma:
-            gam = model.degradation.gamma(bonds[0], bonds[1], r_c).astype(u.dtype)
-        return (), terms(r, gam, ends[1], bonds, consts)
+            gam = model.degradation.gamma(bonds[0], bonds[1], r_c).astype(dtype)
+        return (), terms(r, gam, ends[-1], bonds, consts)
 
     J = model.influence(lattice.bond_lengths() / lattice.horizon)
     onset = () if model.contact is None else (model.contact.onset(lattice),)
     _, fields = over_bonds(
         lattice,
         body,
-        nodes=(u, lattice.material),
+        nodes=displaced + (lattice.material,),
         bonds=(intact, history, lattice.intact0),
         constants=_constants(model, lattice) + (J,) + onset,
         reduce=reduce,

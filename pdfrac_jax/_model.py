@@ -245,8 +245,9 @@ def node_damage(model: Model, lattice: Lattice, intact, history):
             weight = jnp.where(ends[0] & ends[1], consts[4], 0.0)
             return (weight, weight * (1.0 - gamma))
 
-        u = jnp.zeros((lattice.dim,) + lattice.shape, lattice.spacing.dtype)
-        total, lost = _bond_rows.bond_sums(model, lattice, u, intact, history, terms, ("add",) * 2)
+        total, lost = _bond_rows.bond_sums(
+            model, lattice, None, intact, history, terms, ("add",) * 2
+        )
         return jnp.where(total > 0, lost / jnp.where(total > 0, total, 1.0), 0.0)
     gamma = bond_gamma(model, lattice, intact, history)
     in_body = lattice.bonds_in_body()
@@ -275,8 +276,7 @@ def failure_and_process_zone(model: Model, lattice: Lattice, intact, history):
             process = w * jnp.where(bonds[0] & (gamma < 1.0), 1.0 - gamma, 0.0)
             return ((failed, None), (process, None))
 
-        u = jnp.zeros((lattice.dim,) + lattice.shape, lattice.spacing.dtype)
-        sums = _bond_rows.bond_sums(model, lattice, u, intact, history, terms, ("add",) * 2)
+        sums = _bond_rows.bond_sums(model, lattice, None, intact, history, terms, ("add",) * 2)
         return tuple(jnp.sum(x) for x in sums)
     gamma = bond_gamma(model, lattice, intact, history)
     w = pair_energy_weight(model, lattice) * C_plus

@@ -110,6 +110,7 @@ def reverse_bond_pass(
     protected = _protected_extended(sim) if sim.no_fail is not None else None
     r_c = sim.model.potential.critical_r
     coef = force_coefficients(sim.model, lattice)
+    rows = uses_rows(lattice)  # the force then comes from the rows' pass (below)
     mags, cot_r, hist_old_k, cot_hist_old_k = [], [], [], []
     cot_params = jax.tree.map(jnp.zeros_like, eqx.filter(params, eqx.is_inexact_array))
     varied = tuple(p if d else None for p, d in zip(params, differentiate, strict=True))
@@ -133,21 +134,23 @@ def reverse_bond_pass(
         p_bar, r_bar, h_bar = vjp((cot_mag, cot_h, cot_released_ext))
         if any(differentiate):
             cot_params = _accumulate(cot_params, p_bar)
-        # The force as the forward step computes it, bit for bit (the VJP's own primal
-        # differs in the last bits, and the fixed-point reversal needs the same integers).
-        gam = law.gamma(intact_ext[k], None if hist_ext is None else hist_ext[k], r_c)
-        if sim.track_energy:
-            slope = sim.model.potential.g_and_dg(r[k])[1]
-        else:
-            slope = sim.model.potential.dg(r[k])
-        mags.append(coef[k] * gam.astype(u.dtype) * slope)
+        if not rows:
+            # The force as the forward step computes it, bit for bit (the VJP's own primal
+            # differs in the last bits, and the fixed-point reversal needs the same
+            # integers).
+            gam = law.gamma(intact_ext[k], None if hist_ext is None else hist_ext[k], r_c)
+            if sim.track_energy:
+                slope = sim.model.potential.g_and_dg(r[k])[1]
+            else:
+                slope = sim.model.potential.dg(r[k])
+            mags.append(coef[k] * gam.astype(u.dtype) * slope)
         cot_r.append(r_bar / sqrt_L[k])
         if h_bar is not None:
             cot_hist_old_k.append(lattice.interior(h_bar))
     # The force by the forward step's own expression (`bond_divergence` of the same
     # magnitudes, or the rows' pass for a wide stencil): any other grouping rounds
     # differently, and the fixed-point reversal needs the forward's integers back.
-    if uses_rows(lattice):
+    if rows:
         force = stepped_force(sim, u, lattice.interior(intact_ext), history)
     else:
         force = bond_divergence(lattice, mags)

@@ -247,14 +247,12 @@ def n_batches(n_members: int, size: int) -> int:
 def _member_bytes(setup) -> float:
     """Estimated peak bytes one more member adds to a batch (the scene estimate, less
     the fixed cost of Python, JAX and compilation)."""
-    from ..scene._size import BASE_BYTES, compile_bytes, estimate
+    from ..scene._size import BASE_BYTES, estimate
 
     lattice = setup.simulation.lattice
     if setup.scene is not None:
         est = estimate(setup.scene, lattice.spacing.dtype.itemsize)
-        scene = setup.scene
-        ratio = scene.grid.horizon / scene.grid.spacing
-        return est["peak_bytes"] - BASE_BYTES - compile_bytes(ratio, lattice.dim)
+        return est["peak_bytes"] - BASE_BYTES - est["compile_bytes"]
     leaves = jax.tree_util.tree_leaves((setup.simulation, setup.state))
     return 4.0 * sum(x.nbytes for x in leaves)
 

@@ -86,10 +86,12 @@ def estimate(scene, itemsize: int) -> dict:
     n_off = offset_count(ratio, len(shape))
     per_node = n_off * (BYTES_PER_BOND[0] + BYTES_PER_BOND[1] * itemsize)
     per_node += BYTES_PER_NODE[0] + BYTES_PER_NODE[1] * itemsize
+    compiling = compile_bytes(ratio, len(shape))
     return dict(
         nodes=nodes,
         offsets=n_off,
-        peak_bytes=BASE_BYTES + compile_bytes(ratio, len(shape)) + nodes * per_node,
+        peak_bytes=BASE_BYTES + compiling + nodes * per_node,
+        compile_bytes=compiling,
         compile_s=compile_seconds(ratio, len(shape)),
     )
 
@@ -104,7 +106,8 @@ def estimate_size(scene) -> dict:
 
     Returns:
         A dict: nodes (of the grid), offsets (half offsets of the stencil), peak_bytes
-        (estimated peak memory of `pdfrac run`, B) and compile_s (estimated seconds to
+        (estimated peak memory of `pdfrac run`, B; compile_bytes of it for compiling
+        the step) and compile_s (estimated seconds to
         compile its step).
     """
     return estimate(scene, 8 if scene.precision == "float64" else 4)
