@@ -35,8 +35,12 @@ from ._errors import SimulationError as SimulationError
 from ._fields import ENERGY_NAMES as ENERGY_NAMES
 from ._fields import FIELDS as FIELDS
 from ._fields import OutputField as OutputField
+from ._geometry import AbstractCrack as AbstractCrack
 from ._geometry import AbstractShape as AbstractShape
 from ._geometry import Circle as Circle
+from ._geometry import Cylinder as Cylinder
+from ._geometry import DiscCrack as DiscCrack
+from ._geometry import PolygonCrack as PolygonCrack
 from ._geometry import Rectangle as Rectangle
 from ._geometry import Segment as Segment
 from ._geometry import ShapeDifference as ShapeDifference

@@ -71,6 +71,18 @@ FIELDS: dict[str, OutputField] = {
 }
 
 ENERGY_UNITS = "J/m"  # 2D: per unit thickness
+
+
+def energy_units(dim: int) -> str:
+    """Units of an energy of a dim-D run: per unit thickness in 2D."""
+    return ENERGY_UNITS if dim == 2 else "J"
+
+
+def force_units(dim: int) -> str:
+    """Units of a total force (a reaction) of a dim-D run: per unit thickness in 2D."""
+    return "N/m" if dim == 2 else "N"
+
+
 ENERGY_NAMES = (
     "kinetic",
     "elastic",

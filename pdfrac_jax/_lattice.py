@@ -18,7 +18,7 @@ from jax import lax
 from jaxtyping import Array, Bool, Float
 
 from ._errors import SceneError
-from ._geometry import AbstractShape, Segment
+from ._geometry import AbstractCrack, AbstractShape
 
 
 def half_offsets(ratio: float, dim: int) -> tuple[tuple[int, ...], ...]:
@@ -207,7 +207,7 @@ class Lattice(eqx.Module):
         horizon,
         *,
         origin: tuple[float, ...] | None = None,
-        precracks: tuple[Segment, ...] = (),
+        precracks: tuple[AbstractCrack, ...] = (),
         intact0=None,
         dtype=jnp.float32,
     ) -> "Lattice":
@@ -217,7 +217,8 @@ class Lattice(eqx.Module):
             material: node mask, shape = the grid (NumPy or JAX, boolean).
             spacing, horizon: h and eps (m); floats or arrays of `dtype`.
             origin: the grid's lower corner (m); nodes sit at origin + (i + 1/2) h.
-            precracks: segments whose crossing bonds are removed at t = 0 (2D).
+            precracks: cracks (segments in 2D, planar polygons or discs in 3D) whose
+                crossing bonds are removed at t = 0.
             intact0: the t = 0 bond mask [n_offsets, *grid], when already known (the
                 nondimensional form keeps the original's); otherwise both ends in the
                 material and crossing no pre-crack.
@@ -305,7 +306,7 @@ def build_lattice(
     body: AbstractShape,
     spacing: float,
     horizon: float,
-    precracks: tuple[Segment, ...] = (),
+    precracks: tuple[AbstractCrack, ...] = (),
     dtype=jnp.float32,
 ) -> Lattice:
     """The grid covering the body's bounding box, its material mask and t = 0 bond mask.
@@ -313,7 +314,8 @@ def build_lattice(
     Arguments:
         body: the material region (a shape).
         spacing, horizon: h and eps (m).
-        precracks: segments whose crossing bonds are removed at t = 0.
+        precracks: cracks (segments in 2D, planar polygons or discs in 3D) whose
+            crossing bonds are removed at t = 0.
         dtype: floating dtype of the lattice.
 
     Returns:

@@ -159,11 +159,15 @@ def _cmd_study(args) -> int:
 
 
 def _cmd_figures(args) -> int:
-    from .analysis import summary_lines, write_figures
+    from .analysis import parse_slice, summary_lines, write_figures
 
     out_dir = args.output or os.path.splitext(args.run)[0] + "_figures"
     times = [float(t) for t in args.times.split(",")] if args.times else None
-    result = write_figures(args.run, out_dir, contour_times=times)
+    try:
+        slices = [parse_slice(text) for text in args.slice or ()]
+    except ValueError as exc:
+        raise RunFileError(str(exc)) from None
+    result = write_figures(args.run, out_dir, contour_times=times, slices=slices)
     for line in summary_lines(result):
         print(line)
     for reason in result["skipped"]:
@@ -297,6 +301,13 @@ def main(argv=None) -> int:
     p.add_argument("run", help="HDF5 file written by `pdfrac run`")
     p.add_argument("-o", "--output", help="folder for the PNGs (default RUN_figures/)")
     p.add_argument("--times", help="times (s) for the W and Z contours, e.g. 450e-6,700e-6")
+    p.add_argument(
+        "--slice",
+        action="append",
+        metavar="AXIS=POS",
+        help="3D runs: a damage slice on the plane AXIS = POS (m), e.g. z=0.01; repeatable "
+        "(default: the mid-planes of z, y and x)",
+    )
     p.set_defaults(func=_cmd_figures)
     args = parser.parse_args(argv)
     warnings.showwarning = _one_line_warning

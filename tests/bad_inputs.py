@@ -19,6 +19,13 @@ import sys
 import tomllib
 
 NAN, INF = float("nan"), float("inf")
+# The small scene's plate made a 3D block, its 2D pre-crack taken away.
+BLOCK = {
+    "body.lower": [0.0, 0.0, 0.0],
+    "body.upper": [0.2, 0.1, 0.02],
+    "precrack.0.start": None,
+    "precrack.0.end": None,
+}
 
 SCENE_CASES = [
     ("end = true", {"time.end": True}, r"time.end = true is not a number"),
@@ -68,6 +75,54 @@ SCENE_CASES = [
             "precrack.0.end": [0.11, 0.05],
         },
         r"precrack\[0\] .* lies wholly outside the material",
+    ),
+    (
+        "a 3D body with the 2D pre-crack",
+        {"body.lower": [0.0, 0.0, 0.0], "body.upper": [0.2, 0.1, 0.02]},
+        r"precrack\[0\] is 2D in a 3D body; in 3D a pre-crack is planar",
+    ),
+    (
+        "a 3D body with 2D load regions",
+        {**BLOCK, "precrack.0.lower": [0.0, 0.05, 0.0], "precrack.0.upper": [0.05, 0.05, 0.02]},
+        r"load\[0\].region is 2D in a 3D body; give its points 3 coordinates",
+    ),
+    (
+        "pre-crack keys of two kinds",
+        {"precrack.0.radius": 0.01},
+        r"precrack\[0\].radius does not go with start, end \(a segment\); give the keys",
+    ),
+    (
+        "a cylinder in a 2D body",
+        {
+            "body.add": [
+                {
+                    "shape": "cylinder",
+                    "center": [0.1, 0.05],
+                    "axis": [0, 1],
+                    "radius": 0.01,
+                    "length": 0.02,
+                }
+            ]
+        },
+        r"a cylinder is 3D",
+    ),
+    (
+        "a pre-crack polygon that is not flat",
+        {
+            **BLOCK,
+            "precrack.0.vertices": [
+                [0, 0.05, 0],
+                [0.05, 0.05, 0],
+                [0.05, 0.06, 0.02],
+                [0, 0.05, 0.02],
+            ],
+        },
+        r"precrack\[0\].vertices are not in one plane",
+    ),
+    (
+        "a rectangular pre-crack that is not flat",
+        {**BLOCK, "precrack.0.lower": [0.0, 0.04, 0.0], "precrack.0.upper": [0.05, 0.05, 0.02]},
+        r"precrack\[0\].lower = .* has lower == upper in exactly one coordinate",
     ),
     ("dt above the limit", {"time.dt": 1e-6}, r"time.dt = 1e-06 s exceeds the stability limit"),
     ("end shorter than one step", {"time.end": 1e-16}, r"time.end = 1e-16 s is shorter than one"),

@@ -122,6 +122,25 @@ def test_calibration_job_writes_a_usable_scene_fragment(tmp_path):
     assert isinstance(sim.model.influence, pf.PowerInfluence)
 
 
+@pytest.mark.slow  # 1500 Adam steps on the cubic lattice (~3 min)
+def test_the_3d_calibration_job_reproduces_its_fragment():
+    import pathlib
+    import tomllib
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+    target = CalibrationTarget.from_toml(str(root / "calibration" / "glass_3d.toml"))
+    result, fragment, report = run_calibration(target)
+    assert "lattice: 3D, h = 0.002 m" in report
+    for name in ("shear_modulus", "fracture_energy", "isotropy"):
+        assert result.achieved[name] == pytest.approx(result.targets[name], rel=2e-3)
+    kept = tomllib.loads((root / "calibration" / "glass_3d_fit.toml").read_text())["model"]
+    fitted = tomllib.loads(fragment)["model"]
+    for key in ("bond_energy", "bond_stiffness"):
+        assert fitted[key] == pytest.approx(kept[key], rel=1e-6)
+    with pytest.raises(pf.SceneError, match="dimension = 4"):
+        CalibrationTarget.from_dict({**target.to_dict(), "dimension": 4})
+
+
 def test_nondimensional_run_maps_onto_the_si_run():
     scene = pf.load_scene("small")
     d = scene.to_dict()

@@ -241,6 +241,49 @@ SaveScreenshot({str(png)!r}, view)
     assert image.shape[:2] == (240, 400) and np.ptp(image[..., :3]) > 0.2  # not blank
 
 
+@pytest.mark.skipif(PVBATCH is None, reason="ParaView (pvbatch) is not installed")
+@pytest.mark.parametrize("reader", ["XDMFReader", "Xdmf3ReaderS"])
+def test_paraview_reads_a_3d_sidecar_with_its_axes_right(tmp_path, reader):
+    scene = pf.load_scene("notched_block").to_dict()
+    scene["time"]["end"] = 30e-6
+    scene["output"]["every"] = 10e-6
+    out = tmp_path / "block.h5"
+    pf.run_scene(pf.Scene.from_dict(scene), str(out))
+    names = "FileNames" if reader == "XDMFReader" else "FileName"
+    script = tmp_path / "read.py"
+    script.write_text(
+        f"""
+from paraview.simple import *
+r = {reader}({names}=[{str(tmp_path / "block.xdmf")!r}])
+r.UpdatePipelineInformation()
+times = r.TimestepValues
+r.UpdatePipeline(times[-1])
+info = r.GetDataInformation()
+print("BOUNDS", *info.GetBounds())
+print("POINTS", info.GetNumberOfPoints())
+print("RANGE", *r.PointData["u"].GetRange(1))
+"""
+    )
+    command = [PVBATCH, str(script)]
+    if shutil.which("xvfb-run") and not os.environ.get("DISPLAY"):
+        command = ["xvfb-run", "-a", *command]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    text = done.stdout + done.stderr
+    assert done.returncode == 0, text
+    assert "HDF5-DIAG" not in text and "Error" not in text, text
+
+    def line(key):
+        return [
+            float(v) for v in next(x for x in text.splitlines() if x.startswith(key)).split()[1:]
+        ]
+
+    # x, y and z where the run file puts them: nodes at h/2 .. L - h/2 on each axis.
+    np.testing.assert_allclose(line("BOUNDS"), [0.001, 0.199, 0.001, 0.099, 0.001, 0.019])
+    assert line("POINTS") == [100 * 50 * 10]
+    u_y = pf.read_run(str(out)).fields["u"][-1, 1]
+    np.testing.assert_allclose(line("RANGE"), [u_y.min(), u_y.max()], rtol=1e-6)
+
+
 def test_half_made_files_of_killed_runs_are_cleaned_up(tmp_path):
     dead = subprocess.run(
         [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True

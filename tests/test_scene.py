@@ -163,15 +163,6 @@ def test_cli_run_fills_the_compile_cache_and_reuses_it(tmp_path):
     assert sorted(p.name for p in cache.iterdir()) == entries  # all loaded, none new
 
 
-def test_three_dimensional_scene_is_refused_with_the_way_forward():
-    d = load_scene("small").to_dict()
-    d["body"] = {"shape": "rectangle", "lower": [0, 0, 0], "upper": [0.02, 0.02, 0.02]}
-    d["precrack"] = []
-    d["load"] = []
-    with pytest.raises(pf.SceneError, match="scenes are 2D for now"):
-        Scene.from_dict(d)
-
-
 def test_geometry_union_and_difference():
     ring = pf.ShapeDifference(pf.Circle((0.0, 0.0), 1.0), pf.Circle((0.0, 0.0), 0.5))
     shape = pf.ShapeUnion(ring, pf.Rectangle((2.0, -0.1), (3.0, 0.1)))

@@ -19,22 +19,52 @@ RUN_SUFFIXES = (".h5", ".hdf5")
 
 
 def to_file_layout(name: str, value: np.ndarray) -> np.ndarray:
-    """One frame of a field, solver layout [(d,) nx, ny] -> file layout [ny, nx(, d)]."""
+    """One frame of a field, solver layout [(d,) nx, ny(, nz)] -> file layout [(nz,) ny,
+    nx(, d)]: the grid's axes reversed (row = y, column = x), vector components last."""
     value = np.asarray(value)
     if FIELDS[name].vector:
-        value = np.moveaxis(value, 0, -1).swapaxes(0, 1)
+        value = np.moveaxis(value, 0, -1)
+        value = value.transpose(tuple(range(value.ndim - 2, -1, -1)) + (value.ndim - 1,))
     else:
-        value = value.swapaxes(0, 1)
+        value = value.transpose()
     # A contiguous copy first: h5py writes a transposed view 5x slower (0.83 vs 0.16 ms
     # for one paper-grid damage frame).
     return np.ascontiguousarray(value)
 
 
 def from_file_layout(name: str, values: np.ndarray) -> np.ndarray:
-    """Frames of a field, file layout [frame, ny, nx(, d)] -> [frame, (d,) nx, ny]."""
+    """Frames of a field, file layout [frame, (nz,) ny, nx(, d)] -> [frame, (d,) nx, ny(,
+    nz)]."""
     if FIELDS[name].vector:
-        return np.moveaxis(values, -1, 1).swapaxes(-1, -2)
-    return values.swapaxes(-1, -2)
+        grid = values.ndim - 2
+        order = (0, values.ndim - 1) + tuple(range(grid, 0, -1))
+    else:
+        order = (0,) + tuple(range(values.ndim - 1, 0, -1))
+    return values.transpose(order)
+
+
+def file_shape(name: str, shape: tuple[int, ...]) -> tuple[int, ...]:
+    """The file's shape of one frame of a field whose solver shape is `shape`."""
+    return shape[1:][::-1] + shape[:1] if FIELDS[name].vector else shape[::-1]
+
+
+def grid_to_file(mask: np.ndarray) -> np.ndarray:
+    """A node mask [nx, ny(, nz)] as the file stores it, uint8 [(nz,) ny, nx]."""
+    return np.asarray(mask).T.astype(np.uint8)
+
+
+def write_grid(f: h5py.File, lattice) -> h5py.Group:
+    """/grid: the node coordinates x, y (, z) (m) and the material mask."""
+    g = f.create_group("grid")
+    for name, data in zip("xyz", lattice.coordinates(), strict=False):
+        g.create_dataset(name, data=data).attrs["units"] = "m"
+    g.create_dataset("material", data=grid_to_file(lattice.material))
+    return g
+
+
+def file_to_grid(stored: np.ndarray) -> np.ndarray:
+    """A node mask as the file stores it -> bool [nx, ny(, nz)]."""
+    return np.asarray(stored).T.astype(bool)
 
 
 def check_output(

@@ -7,17 +7,18 @@ import h5py
 import numpy as np
 
 from .._errors import RunFileError
-from ._layout import from_file_layout, open_run_file
+from ._layout import file_to_grid, from_file_layout, open_run_file
 
 
 @dataclasses.dataclass(frozen=True)
 class RunData:
-    """A run file read back: node coordinates x, y (m), the scene's TOML text, the frame
-    times (s), energies {name: [n_frames]} (J/m), per field its times and values in the
-    solver's layout ([frame, (d,) nx, ny]), and whether the run completed (else `status`
-    says how it stopped). With prescribed motion, reactions {name: {"force": [n_frames,
-    d] (N/m), "displacement": [n_frames, d] (m), "kind", "components"}} at the frame
-    times; with no-fail regions their node mask no_fail [nx, ny]. A quasi-static run
+    """A run file read back: node coordinates x, y (and z in 3D, else None) (m), the
+    scene's TOML text, the frame times (s), energies {name: [n_frames]} (J/m in 2D, J in
+    3D), per field its times and values in the solver's layout ([frame, (d,) nx, ny(,
+    nz)]), and whether the run completed (else `status` says how it stopped). With
+    prescribed motion, reactions {name: {"force": [n_frames, d] (N/m in 2D, N in 3D),
+    "displacement": [n_frames, d] (m), "kind", "components"}} at the frame times; with
+    no-fail regions their node mask no_fail [nx, ny(, nz)]. A quasi-static run
     (scheme "quasi_static") has load times for frame times and the solver's record per
     load time in quasi_static {newton_steps, rounds, broken, unstable, converged,
     relaxation_iterations: [n_frames]}."""
@@ -35,6 +36,7 @@ class RunData:
     no_fail: np.ndarray | None = None
     scheme: str = "dynamic"
     quasi_static: dict = dataclasses.field(default_factory=dict)
+    z: np.ndarray | None = None
 
 
 def read_run(path: str) -> RunData:
@@ -62,6 +64,7 @@ def read_run(path: str) -> RunData:
         return RunData(
             x=f["grid/x"][:],
             y=f["grid/y"][:],
+            z=f["grid/z"][:] if "grid/z" in f else None,
             scene_toml=_scene_toml(f),
             times=f["time"][:n_frames],
             energies={k: v[:n_frames] for k, v in f["energies"].items()},
@@ -70,7 +73,7 @@ def read_run(path: str) -> RunData:
             completed=bool(f.attrs.get("completed", True)),
             status=str(f.attrs.get("status", "completed")),
             reactions=reactions_by_name(read_reaction_table(f, slice(n_frames))),
-            no_fail=f["grid/no_fail"][:].T.astype(bool) if "grid/no_fail" in f else None,
+            no_fail=file_to_grid(f["grid/no_fail"][:]) if "grid/no_fail" in f else None,
             scheme=str(f.attrs.get("scheme", "dynamic")),
             quasi_static={k: v[:n_frames] for k, v in f.get("quasi_static", {}).items()},
         )

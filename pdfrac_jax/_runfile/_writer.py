@@ -10,8 +10,17 @@ import numpy as np
 
 from .._conditions import AXES
 from .._errors import RunFileError, RunInterrupted, SimulationError
-from .._fields import ENERGY_NAMES, ENERGY_UNITS, FIELDS
-from ._layout import Series, check_output, new_series, open_run_file, to_file_layout
+from .._fields import ENERGY_NAMES, FIELDS, energy_units, force_units
+from ._layout import (
+    Series,
+    check_output,
+    file_shape,
+    grid_to_file,
+    new_series,
+    open_run_file,
+    to_file_layout,
+    write_grid,
+)
 from ._restart import RestartSlots
 from ._xdmf import write_xdmf
 
@@ -62,8 +71,6 @@ class H5Writer:
         (`condition_layout`), for the reactions' datasets and the no-fail mask.
         extra: {"attrs": root attributes, "series": {group/name: (dtype, units)}}, more
         series with one row per frame (`write_frame(t, {group: {name: row}})`)."""
-        if lattice.dim != 2:
-            raise NotImplementedError("HDF5 output is written for 2D scenes only.")
 
         def build(f):
             cls._layout(f, lattice, frame_shapes, planned, scene_toml, title, version, parameters)
@@ -109,16 +116,15 @@ class H5Writer:
         f.attrs["title"] = title
         f.attrs["package"] = "pdfrac_jax"
         f.attrs["version"] = version
-        f.attrs["units"] = "SI (m, s, kg); energies per unit thickness (J/m) in 2D"
+        f.attrs["units"] = (
+            "SI (m, s, kg); energies per unit thickness (J/m) in 2D"
+            if lattice.dim == 2
+            else "SI (m, s, kg)"
+        )
         f.attrs["completed"] = False
         f.attrs["status"] = "running"
         f.create_dataset("scene", data=scene_toml, dtype=h5py.string_dtype())
-        x, y = lattice.coordinates()
-        g = f.create_group("grid")
-        for name, data in (("x", x), ("y", y)):
-            ds = g.create_dataset(name, data=data)
-            ds.attrs["units"] = "m"
-        g.create_dataset("material", data=np.asarray(lattice.material).T.astype(np.uint8))
+        g = write_grid(f, lattice)
         g.attrs["spacing"] = float(lattice.spacing)
         g.attrs["horizon"] = float(lattice.horizon)
         p = f.create_group("parameters")
@@ -130,11 +136,16 @@ class H5Writer:
         f.create_group("energies")
         if "energies" in frame_shapes:
             for key in ENERGY_NAMES:
-                new_series(f, f"energies/{key}", frame_shapes["energies"][key].dtype, ENERGY_UNITS)
+                new_series(
+                    f,
+                    f"energies/{key}",
+                    frame_shapes["energies"][key].dtype,
+                    energy_units(lattice.dim),
+                )
         for name, count in planned.items():
             spec = FIELDS[name]
             shape = frame_shapes[name].shape
-            shape = shape[1:][::-1] + shape[:1] if spec.vector else shape[::-1]
+            shape = file_shape(name, shape)
             values = new_series(
                 f,
                 f"fields/{name}/values",
@@ -223,9 +234,6 @@ class H5Writer:
             self.close(completed=False, status=reason.splitlines()[0][:500])
 
 
-REACTION_UNITS = {"force": "N/m", "displacement": "m"}  # 2D: force per unit thickness
-
-
 def reaction_labels(sim) -> dict[str, list[str]]:
     """The attributes that name the reactions' motion axis: {"names", "kinds",
     "components"} (held axes as "xy"), one entry per prescribed motion, then one per
@@ -251,9 +259,7 @@ def _condition_layout(f, conditions: dict, frame_shapes: dict) -> None:
     """/grid/no_fail (uint8 [ny, nx]) and /reactions/{force, displacement} [frame,
     n_motions, d] with the conditions' names, kinds and held axes as attributes."""
     if conditions.get("no_fail") is not None:
-        ds = f["grid"].create_dataset(
-            "no_fail", data=np.asarray(conditions["no_fail"]).T.astype(np.uint8)
-        )
+        ds = f["grid"].create_dataset("no_fail", data=grid_to_file(conditions["no_fail"]))
         ds.attrs["description"] = "1 on nodes of a no-fail region (their bonds never degrade)"
     if "reactions" not in frame_shapes:
         return
@@ -266,7 +272,8 @@ def _condition_layout(f, conditions: dict, frame_shapes: dict) -> None:
         "impactor's centre (m); [frame, motion, axis]"
     )
     for key, shape in frame_shapes["reactions"].items():
-        new_series(f, f"reactions/{key}", shape.dtype, REACTION_UNITS[key], shape.shape)
+        units = force_units(shape.shape[-1]) if key == "force" else "m"
+        new_series(f, f"reactions/{key}", shape.dtype, units, shape.shape)
 
 
 def create_in_place(path: str, build, *, overwrite: bool = False, resumable: bool = True):

@@ -1,7 +1,8 @@
 """The XDMF sidecar `<run>.xdmf`: every written frame on a uniform grid, for ParaView.
 
-The plate is a one-node-thick 3D co-rectilinear mesh (XDMF orders axes z, y, x), so
-readers place it in the x-y plane; each attribute names a per-frame view
+A 3D body is a 3D co-rectilinear mesh (XDMF orders axes z, y, x, as the run file stores
+them); a plate is a one-node-thick one, so that readers place it in the x-y plane. Each
+attribute names a per-frame view
 /frames/<field>/<k> (an HDF5 virtual dataset, no copy): ParaView's XDMF (xdmf2) and
 Xdmf3 readers both read those without hyperslabs, whose handling differs between them.
 """
@@ -16,9 +17,16 @@ from .._fields import FIELDS
 
 def write_xdmf(file, path: str, lattice) -> None:
     """Write the sidecar of the open run file `file` (at `path`) for its written frames."""
-    nx, ny = lattice.shape
     h = float(lattice.spacing)
-    x0, y0 = (o + 0.5 * h for o in lattice.origin)
+    first = [o + 0.5 * h for o in lattice.origin]  # the first node's coordinates
+    if lattice.dim == 2:
+        grid = "1 {} {}".format(*lattice.shape[::-1])
+        origin = f"0 {first[1]:.9g} {first[0]:.9g}"
+        steps = f"1 {h:.9g} {h:.9g}"
+    else:
+        grid = "{} {} {}".format(*lattice.shape[::-1])
+        origin = " ".join(f"{x:.9g}" for x in first[::-1])
+        steps = f"{h:.9g} {h:.9g} {h:.9g}"
     name = escape(os.path.basename(path))
     times = file["time"][:]
     field_rows = {
@@ -29,7 +37,7 @@ def write_xdmf(file, path: str, lattice) -> None:
     if "grid/no_fail" in file:
         static.append(
             '<Attribute Name="no_fail" AttributeType="Scalar" Center="Node">'
-            f'<DataItem Dimensions="1 {ny} {nx}" NumberType="UChar" Precision="1" '
+            f'<DataItem Dimensions="{grid}" NumberType="UChar" Precision="1" '
             f'Format="HDF">{name}:/grid/no_fail</DataItem></Attribute>'
         )
     grids = []
@@ -42,7 +50,7 @@ def write_xdmf(file, path: str, lattice) -> None:
             k = int(hits[0])
             ds = file["fields"][field]["values"]
             vector = FIELDS[field].vector
-            dims = f"1 {ny} {nx}" + (f" {ds.shape[-1]}" if vector else "")
+            dims = grid + (f" {ds.shape[-1]}" if vector else "")
             attrs.append(
                 f'<Attribute Name="{field}" AttributeType="{"Vector" if vector else "Scalar"}"'
                 f' Center="Node"><DataItem Dimensions="{dims}" NumberType="Float" '
@@ -51,10 +59,10 @@ def write_xdmf(file, path: str, lattice) -> None:
             )
         grids.append(
             f'<Grid Name="t{t:.9g}" GridType="Uniform"><Time Value="{t:.9g}"/>'
-            f'<Topology TopologyType="3DCoRectMesh" Dimensions="1 {ny} {nx}"/>'
+            f'<Topology TopologyType="3DCoRectMesh" Dimensions="{grid}"/>'
             '<Geometry GeometryType="ORIGIN_DXDYDZ">'
-            f'<DataItem Dimensions="3" Format="XML">0 {y0:.9g} {x0:.9g}</DataItem>'
-            f'<DataItem Dimensions="3" Format="XML">1 {h:.9g} {h:.9g}</DataItem>'
+            f'<DataItem Dimensions="3" Format="XML">{origin}</DataItem>'
+            f'<DataItem Dimensions="3" Format="XML">{steps}</DataItem>'
             "</Geometry>" + "".join(attrs) + "</Grid>"
         )
     text = (

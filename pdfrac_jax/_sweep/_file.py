@@ -28,10 +28,10 @@ import h5py
 import numpy as np
 
 from .._errors import RunFileError, RunInterrupted
-from .._fields import ENERGY_NAMES, ENERGY_UNITS, FIELDS
-from .._runfile._layout import open_run_file, to_file_layout
+from .._fields import ENERGY_NAMES, FIELDS, energy_units, force_units
+from .._runfile._layout import file_shape, open_run_file, to_file_layout, write_grid
 from .._runfile._restart import RestartSlots
-from .._runfile._writer import REACTION_UNITS, create_in_place, reaction_labels
+from .._runfile._writer import create_in_place, reaction_labels
 
 FORMAT = "pdfrac sweep"
 
@@ -86,18 +86,16 @@ class SweepWriter:
                 status="running",
                 batch_size=batch_size,
                 devices=devices,
-                units="SI (m, s, kg; energies J/m per unit thickness)",
+                units="SI (m, s, kg; energies J/m per unit thickness)"
+                if lattice.dim == 2
+                else "SI (m, s, kg)",
             )
             f.attrs["dt_units"] = "s"
             base = sweep.template.scene
             f.create_dataset(
                 "scene", data="" if base is None else base.to_toml(), dtype=h5py.string_dtype()
             )
-            x, y = lattice.coordinates()
-            g = f.create_group("grid")
-            for name, data in (("x", x), ("y", y)):
-                g.create_dataset(name, data=data).attrs["units"] = "m"
-            g.create_dataset("material", data=np.asarray(lattice.material).T.astype(np.uint8))
+            write_grid(f, lattice)
             m = f.create_group("members")
             for key, values in sweep.parameters.items():
                 data = np.asarray(values)
@@ -127,7 +125,7 @@ class SweepWriter:
                         frame_shapes["energies"][key].dtype,
                         fillvalue=np.nan,
                     )
-                    ds.attrs["units"] = ENERGY_UNITS
+                    ds.attrs["units"] = energy_units(lattice.dim)
             if "reactions" in frame_shapes:
                 r = f.create_group("reactions")
                 for attr, labels in reaction_labels(sweep.template.simulation).items():
@@ -139,12 +137,11 @@ class SweepWriter:
                         (n, len(save_steps)) + shape.shape,
                         shape.dtype,
                         fillvalue=np.nan,
-                    ).attrs["units"] = REACTION_UNITS[key]
+                    ).attrs["units"] = force_units(lattice.dim) if key == "force" else "m"
             fg = f.create_group("fields")
             for name, steps in field_steps.items():
                 spec = FIELDS[name]
-                shape = frame_shapes[name].shape
-                shape = shape[1:][::-1] + shape[:1] if spec.vector else shape[::-1]
+                shape = file_shape(name, frame_shapes[name].shape)
                 ds = allocated(
                     fg,
                     f"{name}/values",

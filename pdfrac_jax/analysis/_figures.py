@@ -15,23 +15,17 @@ from .._errors import RunFileError
 from .._fields import FIELDS
 from .._runfile import RunData, read_run
 from ..scene import Scene
-from ._cracks import crack_history, crack_length, energy_density_peak, griffith_ratio
+from ._cracks import (
+    CrackHistory,
+    crack_history,
+    crack_length,
+    energy_density_peak,
+    griffith_ratio,
+)
+from ._figures_3d import analyse_3d, draw_3d, summary_lines_3d
 from ._quasi_static_figures import write_quasi_static_figures
 from ._reaction_figures import plot_reactions, reaction_lines
-
-
-def rayleigh_speed(c_p: float, c_s: float) -> float:
-    """Root of (2 - xi^2)^2 = 4 sqrt(1 - xi^2 c_s^2/c_p^2) sqrt(1 - xi^2), times c_s (m/s)."""
-    k = (c_s / c_p) ** 2
-
-    def f(xi):
-        return (2 - xi**2) ** 2 - 4 * np.sqrt(1 - k * xi**2) * np.sqrt(1 - xi**2)
-
-    lo, hi = 0.5, 1.0 - 1e-12
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if f(lo) * f(mid) > 0 else (lo, mid)
-    return 0.5 * (lo + hi) * c_s
+from ._waves import rayleigh_speed
 
 
 def _nearest(times, t):
@@ -102,8 +96,14 @@ def _figure_times(result) -> tuple[float, float]:
     return (500e-6, 600e-6) if result["history"].branching_time is not None else (450e-6, 700e-6)
 
 
-def write_figures(path: str, out_dir: str, *, contour_times=None, dpi: int = 110) -> dict:
+def write_figures(
+    path: str, out_dir: str, *, contour_times=None, slices=(), dpi: int = 110
+) -> dict:
     """Write the PNGs into out_dir and return the analysis summary (see `analyse`).
+
+    A 3D run gets damage slices instead of the plate's maps: on the planes `slices`
+    ((axis 0/1/2, coordinate in m) pairs; default the mid-planes of z, y and x), the
+    crack surface along its normal, the front and the area (see `analyse_3d`).
 
     A requested time outside the run's frames (more than half a frame spacing beyond its
     first or last frame) is skipped, and times that fall on the same frame give one
@@ -129,11 +129,24 @@ def write_figures(path: str, out_dir: str, *, contour_times=None, dpi: int = 110
             'run the scene with "damage" in output.fields (its reactions and energies are '
             "in the file for pdfrac_jax.read_run)."
         )
+    os.makedirs(out_dir, exist_ok=True)
+    written, skipped = [], []
+
+    def save(fig, name):
+        fig.savefig(os.path.join(out_dir, name), dpi=dpi, bbox_inches="tight")
+        plt.close(fig)
+        written.append(name)
+
+    if run.z is not None:
+        result = analyse_3d(run)
+        draw_3d(run, result, plt, save, slices)
+        _energy_figure(run, plt, save, "energy (J)")
+        plot_reactions(run, plt, save)
+        result.update(reaction_lines=reaction_lines(run), written=written, skipped=skipped)
+        return result
     result = analyse(run)
     hist = result["history"]
-    os.makedirs(out_dir, exist_ok=True)
     extent = [run.x[0], run.x[-1], run.y[0], run.y[-1]]
-    written, skipped = [], []
 
     def frames_at(times, field):
         """Frame indices of `field` for the requested times: in range, each once."""
@@ -150,11 +163,6 @@ def write_figures(path: str, out_dir: str, *, contour_times=None, dpi: int = 110
             elif i not in chosen:
                 chosen.append(i)
         return chosen
-
-    def save(fig, name):
-        fig.savefig(os.path.join(out_dir, name), dpi=dpi, bbox_inches="tight")
-        plt.close(fig)
-        written.append(name)
 
     # Crack path at the last damage frame.
     fig, ax = plt.subplots(figsize=(8, 4.4))
@@ -245,20 +253,7 @@ def write_figures(path: str, out_dir: str, *, contour_times=None, dpi: int = 110
             )
             save(fig, f"{name}_contours_{tf * 1e6:.0f}us.png")
 
-    e = run.energies
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for k, label in [
-        ("kinetic", "K"),
-        ("elastic", "E"),
-        ("damage", "D"),
-        ("external_work", "W_ext"),
-        ("residual", "residual"),
-        ("failure", "F (seed)"),
-    ]:
-        ax.plot(run.times * 1e6, e[k], label=label)
-    ax.set(xlabel="t (us)", ylabel="energy per unit thickness (J/m)", title="energies")
-    ax.legend()
-    save(fig, "energies.png")
+    _energy_figure(run, plt, save, "energy per unit thickness (J/m)")
 
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
     for k in range(hist.tip_x.shape[1]):
@@ -283,6 +278,23 @@ def write_figures(path: str, out_dir: str, *, contour_times=None, dpi: int = 110
     return result
 
 
+def _energy_figure(run, plt, save, ylabel: str) -> None:
+    e = run.energies
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for k, label in [
+        ("kinetic", "K"),
+        ("elastic", "E"),
+        ("damage", "D"),
+        ("external_work", "W_ext"),
+        ("residual", "residual"),
+        ("failure", "F (seed)"),
+    ]:
+        ax.plot(run.times * 1e6, e[k], label=label)
+    ax.set(xlabel="t (us)", ylabel=ylabel, title="energies")
+    ax.legend()
+    save(fig, "energies.png")
+
+
 def _quasi_static(run, out_dir, plt, dpi) -> dict:
     os.makedirs(out_dir, exist_ok=True)
     written = []
@@ -299,6 +311,8 @@ def _quasi_static(run, out_dir, plt, dpi) -> dict:
 def summary_lines(result: dict) -> list[str]:
     if "lines" in result:  # a quasi-static run's
         return list(result["lines"])
+    if not isinstance(result["history"], CrackHistory):  # a 3D run's
+        return summary_lines_3d(result) + result.get("reaction_lines", [])
     hist = result["history"]
     c_r = result["rayleigh_speed"]
     lines = []

@@ -91,19 +91,22 @@ def calibrate_lattice(
     learning_rate: float = 0.03,
     tolerance: float = 2e-3,
     regularisation: float = 1e-5,
+    dim: int = 2,
 ) -> CalibrationResult:
-    """Fit C^+, g''(0) and J = (1 - s^a)^b so that the 2D lattice (h, eps) hits the targets.
+    """Fit C^+, g''(0) and J = (1 - s^a)^b so that the dim-D lattice (h, eps) hits the
+    targets (the square lattice in 2D, the cubic one in 3D).
 
     Targets: shear modulus (Pa), fracture energy (J/m^2), optional strength (Pa), and with
     `isotropic` (needs fit_influence) C_1111 = lambda + 2 mu, so that the P-wave along the
     lattice axes has the isotropic speed (the square lattice is otherwise stiffer along its
-    axes: +4% in C_1111 at m = 3 with J = 1 - s). Raises CalibrationError when a target is
+    axes: +4% in C_1111 at m = 3 with J = 1 - s). In 3D the fracture energy is across a
+    plane normal to y (J/m^2). Raises CalibrationError when a target is
     missed by more than `tolerance` (relative) after the fit, naming what was reached.
     """
     degradation = InstantBreak(3.0) if degradation is None else degradation
-    check_poisson(poisson_ratio, 2)
+    check_poisson(poisson_ratio, dim)
     dtype = jnp.float64 if jax.config.read("jax_enable_x64") else jnp.float32
-    lattice = patch_lattice(spacing, horizon, 2, dtype=dtype)
+    lattice = patch_lattice(spacing, horizon, dim, dtype=dtype)
     rho = jnp.asarray(density, dtype)
     targets = {"shear_modulus": shear_modulus, "fracture_energy": fracture_energy}
     if strength is not None:
@@ -206,8 +209,16 @@ class CalibrationTarget(Spec):
     grid: GridSpec
     source: str
     title: str = ""
+    dimension: int = 2  # 3: fit the cubic lattice (a bond-based 3D solid, nu = 1/4)
     model: ModelSpec = ModelSpec()
     fit: FitSpec = FitSpec()
+
+    def validate(self):
+        if self.dimension not in (2, 3):
+            raise SceneError(
+                f"dimension = {self.dimension!r}: fit the square lattice (2) or the cubic one (3)."
+            )
+        check_poisson(self.material.poisson_ratio, self.dimension)
 
     @classmethod
     def from_toml(cls, path: str) -> "CalibrationTarget":
@@ -227,7 +238,8 @@ class CalibrationTarget(Spec):
 def run_calibration(target: CalibrationTarget) -> tuple[CalibrationResult, str, str]:
     """Fit the target; return the result, a scene fragment (TOML) and a text report."""
     m, g, fit = target.material, target.grid, target.fit
-    mu = m.shear(2)
+    dim = target.dimension
+    mu = m.shear(dim)
     isotropic = fit.isotropic if fit.isotropic is not None else m.strength is None
     result = calibrate_lattice(
         shear_modulus=mu,
@@ -244,6 +256,7 @@ def run_calibration(target: CalibrationTarget) -> tuple[CalibrationResult, str, 
         steps=fit.steps,
         learning_rate=fit.learning_rate,
         tolerance=fit.tolerance,
+        dim=dim,
     )
     a, b = result.influence_exponents
     model_section = target.model.to_dict()
@@ -256,13 +269,14 @@ def run_calibration(target: CalibrationTarget) -> tuple[CalibrationResult, str, 
     fragment = (
         f"# pdfrac calibrate: {target.title or 'calibration'}\n"
         f"# source: {target.source}\n"
-        f"# fitted to the lattice h = {g.spacing} m, eps = {g.horizon} m; use with this [grid].\n"
+        f"# fitted to the {'3D ' if dim == 3 else ''}lattice h = {g.spacing} m, eps = "
+        f"{g.horizon} m; use with this [grid].\n"
         + tomli_w.dumps({"grid": g.to_dict(), "material": m.to_dict(), "model": model_section})
     )
     # Continuum closed form with J = 1 - s (= the fit family at a = b = 1) on the same lattice.
     J = LinearInfluence()
-    C0 = float(bond_energy_for(m.fracture_energy, J, 2))
-    k0 = float(bond_stiffness_for(mu, J, 2))
+    C0 = float(bond_energy_for(m.fracture_energy, J, dim))
+    k0 = float(bond_stiffness_for(mu, J, dim))
     closed = _build(
         jnp.log(jnp.asarray([C0, k0, 1.0, 1.0])),
         target.model.potential,
@@ -271,7 +285,7 @@ def run_calibration(target: CalibrationTarget) -> tuple[CalibrationResult, str, 
     )
     before = {
         k: float(v)
-        for k, v in effective_properties(closed, g.spacing, g.horizon).items()
+        for k, v in effective_properties(closed, g.spacing, g.horizon, dim).items()
         if k != "tensor"
     }
     c_s = float(np.sqrt(mu / m.density))
@@ -302,7 +316,8 @@ def run_calibration(target: CalibrationTarget) -> tuple[CalibrationResult, str, 
     lines = [
         f"calibration: {target.title}",
         f"source: {target.source}",
-        f"lattice: h = {g.spacing} m, eps = {g.horizon} m (m = {g.horizon / g.spacing:.3g})",
+        f"lattice: {'3D, ' if dim == 3 else ''}h = {g.spacing} m, eps = {g.horizon} m "
+        f"(m = {g.horizon / g.spacing:.3g})",
         f"fitted: C+ = {result.C_plus:.6g} J/m^2, g''(0) = {result.bond_stiffness:.6g} J/m^3, "
         f"J = (1 - s^{a:.4f})^{b:.4f}",
         f"optimiser: {result.steps} Adam steps, final loss {result.loss_history[-1]:.3g}, "
@@ -316,12 +331,12 @@ def run_calibration(target: CalibrationTarget) -> tuple[CalibrationResult, str, 
             f"{new:>14.5g}{(new / want - 1) * 100:>8.2f}%"
         )
     if m.strength is not None:
-        E = 8.0 * mu / 3.0  # bond-based 2D (nu = 1/3)
+        E = 8.0 * mu / 3.0 if dim == 2 else 2.5 * mu  # bond-based: nu = 1/3 (2D), 1/4 (3D)
         lines.append(
             f"strength {m.strength:.4g} Pa: seed's horizon bound eps <= Gc E/(pi sigma_F^2) = "
             f"{horizon_bound(m.fracture_energy, E, m.strength):.4g} m; the continuum closed "
             f"form (J = 1 - s) has this strength at eps = "
-            f"{horizon_for_strength(closed, m.strength):.4g} m"
+            f"{horizon_for_strength(closed, m.strength, dim):.4g} m"
         )
     lines.append(
         "(closed form: the seed's continuum formulas with J = 1 - s, standard moduli;"

@@ -13,6 +13,7 @@ BUILTIN_SCENES = (
     "small",
     "cylinder_drop",
     "tension_static",
+    "notched_block",
 )
 DEFAULT_SCENE = "paper_branching"
 

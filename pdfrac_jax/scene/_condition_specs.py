@@ -215,3 +215,19 @@ class ImpactorSpec(Spec):
             f"impactor.stiffness = {self.stiffness!r} must lie in (0, 4] (a fraction of the "
             "lattice's largest stiffness; the time step shrinks by sqrt(1 + stiffness)).",
         )
+
+
+def check_region_dimensions(scene, dim: int) -> None:
+    """Every region has the body's dimension (a 2D rectangle in a 3D body is refused)."""
+    regions = [
+        (f"{section}[{i}].region", spec.region)
+        for section in ("load", "motion", "traction", "no_fail")
+        for i, spec in enumerate(getattr(scene, section))
+    ] + [(f"initial.parts[{i}].region", p.region) for i, p in enumerate(scene.initial.parts)]
+    for path, region in regions:
+        got = region.build().dimension
+        require(
+            got == dim,
+            f"{path} is {got}D in a {dim}D body; give its points {dim} coordinates "
+            f"({'[x, y, z]' if dim == 3 else '[x, y]'}).",
+        )

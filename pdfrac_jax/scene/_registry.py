@@ -14,7 +14,7 @@ from .._degradation import (
     TimeIntegratedDegradation,
 )
 from .._errors import SceneError
-from .._geometry import Circle, Rectangle
+from .._geometry import Circle, Cylinder, Rectangle
 from .._influence import ConstantInfluence, LinearInfluence, PolynomialInfluence, PowerInfluence
 from .._loads import ConstantInTime, Pulse, Ramp
 from .._potential import ConvexConcavePotential, ExponentialPotential
@@ -87,4 +87,11 @@ TIME_FUNCTIONS["step"] = TIME_FUNCTIONS["pulse"]  # the name before 0.2
 SHAPES = {
     "rectangle": Entry(Rectangle, {"lower": "lower", "upper": "upper"}, ("lower", "upper")),
     "circle": Entry(Circle, {"center": "center", "radius": "radius"}, ("center", "radius")),
+    "cylinder": Entry(
+        Cylinder,
+        {"center": "center", "axis": "axis", "radius": "radius", "length": "length"},
+        ("center", "axis", "radius", "length"),
+    ),
 }
+SHAPES["box"] = SHAPES["rectangle"]  # the 3D names of the same shapes
+SHAPES["sphere"] = SHAPES["circle"]

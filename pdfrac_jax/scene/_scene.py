@@ -12,7 +12,6 @@ from .._closed_form import bond_energy_for, bond_stiffness_for, check_poisson
 from .._contact import stability_limit
 from .._driver import SaveAt, Setup
 from .._errors import SceneError
-from .._geometry import Segment
 from .._initial import initial_state
 from .._lattice import build_lattice
 from .._loads import BodyForce
@@ -26,6 +25,7 @@ from ._condition_specs import (
     NoFailSpec,
     TractionSpec,
     check_reaction_names,
+    check_region_dimensions,
 )
 from ._conditions_build import (
     build_contact,
@@ -82,28 +82,19 @@ class Scene(Spec):
         if self.preset:
             check_choice("preset", self.preset, tuple(PRESETS))
         shape = self.body.build()
-        require(
-            shape.dimension == 2,
-            f"body: scenes are 2D for now (got a {shape.dimension}D body); the Python API "
-            "(build_lattice, Simulation, advance) already runs 3D lattices.",
-        )
         check_poisson(self.material.poisson_ratio, shape.dimension)
         lower, upper = shape.bounds()
         h = self.grid.spacing
-        for i, crack in enumerate(self.precrack):
-            segment = Segment(crack.start, crack.end)
-            segment.check_inside(shape, h, f"precrack[{i}]")
-            length = float(np.linalg.norm(np.subtract(crack.end, crack.start)))
-            # Samples every h/4 (capped: a spacing fuzzed to 1e-261 must not allocate).
-            samples = min(100_000, max(2, int(np.ceil(min(4 * length / h, 1e6))) + 1))
-            along = np.linspace(0.0, 1.0, samples)[:, None]
-            points = np.asarray(crack.start) + along * np.subtract(crack.end, crack.start)
+        for i, spec in enumerate(self.precrack):
+            crack = spec.build()
+            crack.check_inside(shape, h, f"precrack[{i}]")
             require(
-                bool(np.any(shape.contains(points))),
-                f"precrack[{i}] from {list(crack.start)} to {list(crack.end)} lies wholly "
-                "outside the material (in a hole or beyond the body), so it cuts no bond; "
-                "move it into the material or remove it.",
+                bool(np.any(shape.contains(crack.sample_points(h / 4)))),
+                f"precrack[{i}] {spec.describe()} lies wholly outside the material (in a "
+                "hole or beyond the body), so it cuts no bond; move it into the material "
+                "or remove it.",
             )
+        check_region_dimensions(self, shape.dimension)
         for i, load in enumerate(self.load):
             require(
                 len(load.force) == shape.dimension,
@@ -235,7 +226,7 @@ class Scene(Spec):
             self.body.build(),
             self.grid.spacing,
             self.grid.horizon,
-            tuple(Segment(c.start, c.end) for c in self.precrack),
+            tuple(c.build() for c in self.precrack),
             dtype=dtype,
         )
         model = self._model(lattice.dim, dtype)

@@ -9,7 +9,15 @@ import numpy as np
 
 from .._closed_form import check_poisson, shear_from_youngs
 from .._errors import SceneError
-from .._geometry import AbstractShape, Segment, ShapeDifference, ShapeUnion
+from .._geometry import (
+    AbstractCrack,
+    AbstractShape,
+    DiscCrack,
+    PolygonCrack,
+    Segment,
+    ShapeDifference,
+    ShapeUnion,
+)
 from ._registry import DEGRADATIONS, INFLUENCES, POTENTIALS, SHAPES, TIME_FUNCTIONS, entry
 from ._schema import Spec, check_choice
 
@@ -27,7 +35,9 @@ def check_positive(path: str, value, unit: str, hint: str = "") -> None:
 
 
 class ShapeSpec(Spec):
-    """A primitive: shape = "rectangle" (lower, upper) or "circle" (center, radius), in m."""
+    """A primitive, in m: shape = "rectangle" or "box" (lower, upper corners, 2 or 3
+    coordinates), "circle" or "sphere" (center, radius), or "cylinder" (3D: center of
+    its mid-plane, axis direction, radius, length)."""
 
     section = "shape"
     shape: str
@@ -35,6 +45,8 @@ class ShapeSpec(Spec):
     upper: tuple[float, ...] | None = None
     center: tuple[float, ...] | None = None
     radius: float | None = None
+    axis: tuple[float, ...] | None = None
+    length: float | None = None
 
     def validate(self):
         self.build()
@@ -76,15 +88,72 @@ class GridSpec(Spec):
         )
 
 
+PRECRACK_KINDS = {
+    "segment": ("start", "end"),
+    "rectangle": ("lower", "upper"),
+    "polygon": ("vertices",),
+    "disc": ("center", "normal", "radius"),
+}
+
+
 class PrecrackSpec(Spec):
-    """A pre-crack segment from start to end (m); crossing bonds are removed at t = 0."""
+    """A pre-crack (m); the bonds that cross it are removed at t = 0. In 2D a segment
+    (start, end); in 3D a flat rectangle (lower, upper: corners equal in one coordinate),
+    a flat polygon (vertices, in order around it) or a disc (center, normal, radius)."""
 
     section = "precrack"
-    start: tuple[float, ...]
-    end: tuple[float, ...]
+    start: tuple[float, ...] | None = None
+    end: tuple[float, ...] | None = None
+    lower: tuple[float, ...] | None = None
+    upper: tuple[float, ...] | None = None
+    vertices: tuple[tuple[float, ...], ...] | None = None
+    center: tuple[float, ...] | None = None
+    normal: tuple[float, ...] | None = None
+    radius: float | None = None
 
     def validate(self):
-        Segment(self.start, self.end)
+        self.build()
+
+    def kind(self) -> str:
+        """Which crack the keys describe; refused in one line naming the odd key."""
+        given = [
+            k
+            for k in dict.fromkeys(sum(PRECRACK_KINDS.values(), ()))
+            if getattr(self, k) is not None
+        ]
+        best = max(PRECRACK_KINDS, key=lambda kind: len(set(given) & set(PRECRACK_KINDS[kind])))
+        keys = PRECRACK_KINDS[best]
+        extra = [k for k in given if k not in keys]
+        missing = [k for k in keys if k not in given]
+        if not extra and not missing:
+            return best
+        forms = "; ".join(f"{kind}: {', '.join(ks)}" for kind, ks in PRECRACK_KINDS.items())
+        if extra:
+            with_ = ", ".join(k for k in given if k in keys) or "nothing"
+            problem = f"precrack.{extra[0]} does not go with {with_} (a {best})"
+        else:
+            problem = f"precrack.{missing[0]} is missing (a {best} needs {', '.join(keys)})"
+        raise SceneError(f"{problem}; give the keys of one kind of crack ({forms}).")
+
+    def describe(self) -> str:
+        if self.kind() == "segment":
+            return f"from {list(self.start)} to {list(self.end)}"
+        keys = PRECRACK_KINDS[self.kind()]
+        return (
+            f"({self.kind()} "
+            + ", ".join(f"{k} {_plain_list(getattr(self, k))}" for k in keys)
+            + ")"
+        )
+
+    def build(self) -> AbstractCrack:
+        kind = self.kind()
+        if kind == "segment":
+            return Segment(self.start, self.end)
+        if kind == "rectangle":
+            return PolygonCrack.rectangle(self.lower, self.upper)
+        if kind == "polygon":
+            return PolygonCrack(self.vertices)
+        return DiscCrack(self.center, self.normal, self.radius)
 
 
 class MaterialSpec(Spec):

@@ -1,6 +1,5 @@
-"""Host-side geometry: material regions (rectangles, circles, unions, differences) and pre-cracks.
-
-Lengths in metres. Shapes answer `contains(points)` for points of shape [..., d].
+"""Material regions: boxes (rectangles in 2D), balls (discs in 2D), cylinders, their unions
+and differences. Lengths in metres; a shape answers `contains(points)` for points [..., d].
 """
 
 import abc
@@ -8,7 +7,7 @@ import abc
 import equinox as eqx
 import numpy as np
 
-from ._errors import SceneError
+from .._errors import SceneError
 
 
 class AbstractShape(eqx.Module):
@@ -30,6 +29,15 @@ def _vector(name, value):
     if arr.ndim != 1 or arr.size not in (2, 3) or not np.all(np.isfinite(arr)):
         raise SceneError(f"{name} = {value!r} must be a finite point with 2 or 3 coordinates (m).")
     return tuple(float(x) for x in arr)
+
+
+def unit_vector(name, value):
+    """`value` (a nonzero 2- or 3-vector) scaled to length 1."""
+    v = np.asarray(_vector(name, value))
+    norm = float(np.linalg.norm(v))
+    if not norm > 0:
+        raise SceneError(f"{name} = {list(value)!r} is the zero vector; give a direction.")
+    return tuple(float(x) for x in v / norm)
 
 
 class Rectangle(AbstractShape):
@@ -93,6 +101,50 @@ class Circle(AbstractShape):
         return c - self.radius, c + self.radius
 
 
+class Cylinder(AbstractShape):
+    """A solid circular cylinder (3D) of `radius` and `length` about the line through
+    `center` along `axis` (any direction; its length is ignored), its mid-plane at `center`."""
+
+    center: tuple[float, ...] = eqx.field(static=True)
+    axis: tuple[float, ...] = eqx.field(static=True)
+    radius: float = eqx.field(static=True)
+    length: float = eqx.field(static=True)
+
+    def __init__(self, center, axis, radius, length):
+        self.center = _vector("cylinder.center", center)
+        self.axis = unit_vector("cylinder.axis", axis)
+        self.radius = float(radius)
+        self.length = float(length)
+
+    def __check_init__(self):
+        if len(self.center) != 3 or len(self.axis) != 3:
+            raise SceneError(
+                f"cylinder (center {list(self.center)}, axis {list(self.axis)}): a cylinder is "
+                "3D; give center and axis as [x, y, z] (in 2D a cylinder's section is a "
+                "rectangle)."
+            )
+        for name in ("radius", "length"):
+            if not getattr(self, name) > 0:
+                raise SceneError(f"cylinder.{name} = {getattr(self, name)!r} must be positive (m).")
+
+    @property
+    def dimension(self):
+        return 3
+
+    def contains(self, points):
+        d = points - np.asarray(self.center)
+        along = d @ np.asarray(self.axis)
+        across = d - along[..., None] * np.asarray(self.axis)
+        return (np.abs(along) <= self.length / 2) & (
+            np.sum(across * across, axis=-1) <= self.radius**2
+        )
+
+    def bounds(self):
+        a = np.abs(np.asarray(self.axis))
+        reach = self.length / 2 * a + self.radius * np.sqrt(np.clip(1 - a * a, 0, 1))
+        return np.asarray(self.center) - reach, np.asarray(self.center) + reach
+
+
 class ShapeUnion(AbstractShape):
     """Points in any of the shapes."""
 
@@ -102,6 +154,9 @@ class ShapeUnion(AbstractShape):
         if not shapes:
             raise SceneError("a union needs at least one shape.")
         self.shapes = tuple(shapes)
+
+    def __check_init__(self):
+        check_same_dimension("union", self.shapes)
 
     @property
     def dimension(self):
@@ -121,6 +176,9 @@ class ShapeDifference(AbstractShape):
     base: AbstractShape
     removed: AbstractShape
 
+    def __check_init__(self):
+        check_same_dimension("difference", (self.base, self.removed))
+
     @property
     def dimension(self):
         return self.base.dimension
@@ -132,50 +190,10 @@ class ShapeDifference(AbstractShape):
         return self.base.bounds()
 
 
-class Segment(eqx.Module):
-    """A pre-crack: every bond whose segment crosses [start, end] is removed at t = 0 (2D)."""
-
-    start: tuple[float, ...] = eqx.field(static=True)
-    end: tuple[float, ...] = eqx.field(static=True)
-
-    def __init__(self, start, end):
-        self.start = _vector("precrack.start", start)
-        self.end = _vector("precrack.end", end)
-
-    def __check_init__(self):
-        if len(self.start) != 2 or len(self.end) != 2:
-            raise SceneError(
-                f"precrack ({self.start} -> {self.end}): pre-cracks are 2D segments; "
-                "give start and end as [x, y]."
-            )
-        if self.start == self.end:
-            raise SceneError(f"precrack.start = precrack.end = {self.start}: the segment is empty.")
-
-    def check_inside(self, shape: AbstractShape, tolerance: float, label: str = "precrack"):
-        """Refuse a segment of the wrong dimension or with an end outside the shape's box."""
-        lower, upper = shape.bounds()
-        for end in (self.start, self.end):
-            e = np.asarray(end)
-            if e.size != shape.dimension:
-                raise SceneError(f"{label} end {end} is not {shape.dimension}D.")
-            if np.any(e < lower - tolerance) or np.any(e > upper + tolerance):
-                raise SceneError(
-                    f"{label} end {end} lies outside the body's box {tuple(lower)}.."
-                    f"{tuple(upper)}; move it inside or onto the edge."
-                )
-
-    def crosses(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """Whether the bonds p -> q (arrays [..., 2]) cross the segment (touching counts)."""
-        a, b = np.asarray(self.start), np.asarray(self.end)
-
-        def orient(o, x, y):
-            return (x[..., 0] - o[..., 0]) * (y[..., 1] - o[..., 1]) - (x[..., 1] - o[..., 1]) * (
-                y[..., 0] - o[..., 0]
-            )
-
-        d1 = orient(a, b, p)
-        d2 = orient(a, b, q)
-        d3 = orient(p, q, np.broadcast_to(a, p.shape))
-        d4 = orient(p, q, np.broadcast_to(b, p.shape))
-        # Proper crossing; a segment end lying on the bond counts, a bond end on the crack line too.
-        return (d1 * d2 <= 0) & (d3 * d4 <= 0) & ~((d1 == 0) & (d2 == 0))
+def check_same_dimension(what: str, shapes) -> None:
+    dims = [s.dimension for s in shapes]
+    if len(set(dims)) > 1:
+        raise SceneError(
+            f"a {what} of shapes of dimensions {dims}: every part of a body or region has "
+            "the body's dimension; give each 2 or each 3 coordinates."
+        )
