@@ -62,6 +62,22 @@ if plan["wide"]:  # m = 5: the step as a scan over rows of offsets
         sol = pf.solve(setup, devices=n)
         out[f"wide {n}"] = dict(same=same_state(sol, ref), broken=broken(ref, setup),
                                 offsets=len(setup.simulation.lattice.offsets))
+if plan["block"]:  # 3D, m = 3 (46 half offsets on rows): split along x
+    d = load_scene("notched_block").to_dict()
+    d["precision"], d["body"]["upper"] = "float64", [0.048, 0.04, 0.008]
+    d["precrack"][0].update(lower=[0.0, 0.02, 0.0], upper=[0.016, 0.02, 0.008])
+    d["load"][0]["region"].update(lower=[0.0, 0.034, 0.0], upper=[0.048, 0.04, 0.008])
+    d["load"][1]["region"].update(upper=[0.048, 0.006, 0.008])
+    for load in d["load"]:
+        load["force"][1] *= 1.4
+    d["time"]["end"] = 40e-6
+    setup = pf.Scene.from_dict(d).build()
+    ref = pf.solve(setup)
+    for n in plan["block"]:
+        sol = pf.solve(setup, devices=n)
+        same = same_state(sol, ref)
+        same["u frames"] = bool(np.array_equal(sol.fields["u"], ref.fields["u"]))
+        out[f"block {n}"] = dict(same=same, broken=broken(ref, setup))
 held = pf.Scene.from_toml("held_plate.toml").build()  # motions, traction, no-fail
 ref = pf.solve(held)
 for n in plan["held"]:
@@ -91,15 +107,16 @@ print("RESULT " + json.dumps(out))
 """
 
 
-# The default suite splits the float64 plate and the wide stencil at 2 devices (float32
-# at 2 is the command-line test below), the held plate at 4 and a sweep at 2; the rest
-# runs under `pytest -m slow`.
-QUICK = {"grid": [["float64", [2]]], "held": [4], "sweep": [2], "wide": [2]}
+# The default suite splits the float64 plate, the wide stencil and the 3D block at 2
+# devices (float32 at 2 is the command-line test below), the held plate at 4 and a sweep
+# at 2; the rest runs under `pytest -m slow`.
+QUICK = {"grid": [["float64", [2]]], "held": [4], "sweep": [2], "wide": [2], "block": [2]}
 FULL = {
     "grid": [["float64", [2, 4]], ["float32", [2, 4]]],
     "held": [2, 4],
     "sweep": [2, 4],
     "wide": [2, 4],
+    "block": [2, 4],
 }
 
 
@@ -166,6 +183,13 @@ def test_wide_stencil_split_along_x_is_bit_identical(request, n):
     """m = 5 (34 half offsets, the scan over rows): its halo of 3 p exchanged too."""
     r = request.getfixturevalue("result" if n == 2 else "full_result")[f"wide {n}"]
     assert r["offsets"] == 34 and r["broken"] > 100 and all(r["same"].values()), r
+
+
+@pytest.mark.parametrize("n", [pytest.param(n, marks=_slow_unless(n == 2)) for n in (2, 4)])
+def test_3d_block_split_along_x_is_bit_identical(request, n):
+    """A fracturing 3D block (24 x 20 x 4 nodes, m = 3): slabs of 12 and 6 x-layers."""
+    r = request.getfixturevalue("result" if n == 2 else "full_result")[f"block {n}"]
+    assert r["broken"] > 100 and all(r["same"].values()), r
 
 
 def test_a_grid_that_does_not_split_evenly_is_refused(result):

@@ -18,10 +18,11 @@ from ._file import FORMAT
 class SweepData:
     """A sweep file read back: parameters {key: [n_members]} with units, member scenes,
     status, finite and nonfinite_step per member, frame times (s) and steps, energies
-    {name: [n_members, n_frames]} (J/m), field_times {name: [n_saved]} (s), the summary
-    table {column: [n_members]}, node coordinates x, y (m), the file's outcome, and with
-    prescribed motion the reactions {"force", "displacement": [n_members, n_frames,
-    n_motions, d], "names", "kinds", "components"}; scene_toml: the base scene's TOML
+    {name: [n_members, n_frames]} (J/m in 2D, J in 3D), field_times {name: [n_saved]}
+    (s), the summary table {column: [n_members]}, node coordinates x, y (and z in 3D)
+    (m), the file's outcome, and with prescribed motion the reactions {"force",
+    "displacement": [n_members, n_frames, n_motions, d], "names", "kinds",
+    "components"}; scene_toml: the base scene's TOML
     ("" for members made in Python)."""
 
     path: str
@@ -42,6 +43,7 @@ class SweepData:
     file_status: str
     reactions: dict = dataclasses.field(default_factory=dict)
     scene_toml: str = ""
+    z: np.ndarray | None = None
 
     @property
     def n_members(self) -> int:
@@ -58,6 +60,7 @@ class SweepData:
         return RunData(
             x=self.x,
             y=self.y,
+            z=self.z,
             scene_toml=self.scenes[member],
             times=self.times,
             energies={k: v[member] for k, v in self.energies.items()},
@@ -118,4 +121,5 @@ def read_sweep(path: str) -> SweepData:
             file_status=str(f.attrs.get("status", "")),
             reactions=read_reaction_table(f),
             scene_toml=_text([f["scene"][()]])[0],
+            z=f["grid/z"][:] if "grid/z" in f else None,
         )

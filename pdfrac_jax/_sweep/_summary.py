@@ -7,7 +7,7 @@ import warnings
 
 import numpy as np
 
-from .._fields import ENERGY_NAMES, ENERGY_UNITS
+from .._fields import ENERGY_NAMES, energy_units
 
 COLUMN_UNITS = {
     "member": "",
@@ -19,6 +19,7 @@ COLUMN_UNITS = {
     "branching_y": "m",
     "mean_tip_speed": "m/s",
     "crack_length": "m",
+    "crack_area": "m^2",
     "griffith_ratio": "",
     "max_relative_residual": "",
 }
@@ -28,13 +29,14 @@ def summarize(sweep, status, nonfinite, save_steps, dt, energies, read_field, fi
     """The summary table {column: [n_members]} and the columns' SI units.
 
     Crack read-outs (branching time and point, mean tip speed, grown length, Griffith
-    ratio) come from the member's damage frames through `analysis.analyse` when damage
-    is saved and the member stayed finite (NaN otherwise); final energies are the last
+    ratio; in 3D branching time, mean front speed, grown area, Griffith ratio) come
+    from the member's damage frames through `analysis.analyse` (`analyse_3d`) when
+    damage is saved and the member stayed finite (NaN otherwise); final energies are the last
     frame's; max_relative_residual is max |residual| / (K + E + D + |W_ext|) over the
     frames from step 20 on (where `solve` checks it).
     """
     from .._runfile import RunData
-    from ..analysis import analyse
+    from ..analysis import analyse, analyse_3d
 
     n = sweep.n_members
     table: dict = {"member": np.arange(n)}
@@ -45,18 +47,23 @@ def summarize(sweep, status, nonfinite, save_steps, dt, energies, read_field, fi
     table["status"] = np.asarray(status, dtype=object)
     table["finite"] = np.asarray([not s.startswith("non-finite") for s in status])
     table["nonfinite_step"] = nonfinite
+    lattice = sweep.template.simulation.lattice
+    three_d = lattice.dim == 3
     crack_cols = (
-        "branching_time",
-        "branching_x",
-        "branching_y",
-        "mean_tip_speed",
-        "crack_length",
-        "griffith_ratio",
+        ("branching_time", "mean_tip_speed", "crack_area", "griffith_ratio")
+        if three_d
+        else (
+            "branching_time",
+            "branching_x",
+            "branching_y",
+            "mean_tip_speed",
+            "crack_length",
+            "griffith_ratio",
+        )
     )
     for col in crack_cols:
         table[col] = np.full(n, np.nan)
-    lattice = sweep.template.simulation.lattice
-    x, y = lattice.coordinates()
+    coordinates = lattice.coordinates()
     if "damage" in field_steps:
         damage_times = np.asarray(field_steps["damage"], np.float64) * dt
         for i in range(n):
@@ -64,16 +71,23 @@ def summarize(sweep, status, nonfinite, save_steps, dt, energies, read_field, fi
             if not table["finite"][i] or scene is None:
                 continue
             run = RunData(
-                x=x,
-                y=y,
+                x=coordinates[0],
+                y=coordinates[1],
+                z=coordinates[2] if three_d else None,
                 scene_toml=scene.to_toml(),
                 times=np.asarray(save_steps, np.float64) * dt,
                 energies={k: v[i] for k, v in energies.items()},
                 field_times={"damage": damage_times},
                 fields={"damage": read_field("damage", i)},
             )
-            result = analyse(run)
+            result = analyse_3d(run) if three_d else analyse(run)
             hist = result["history"]
+            if three_d:
+                table["branching_time"][i] = _nan(hist.branching_time)
+                table["mean_tip_speed"][i] = _nan(result["mean_speed"])
+                table["crack_area"][i] = hist.area[-1]
+                table["griffith_ratio"][i] = _nan(result["griffith_ratio"])
+                continue
             if hist.branching_time is not None:
                 table["branching_time"][i] = hist.branching_time
                 if hist.branching_point is not None:
@@ -84,7 +98,7 @@ def summarize(sweep, status, nonfinite, save_steps, dt, energies, read_field, fi
     if energies:
         for key in ENERGY_NAMES:
             table[f"final_{key}"] = np.asarray(energies[key][:, -1], np.float64)
-            units[f"final_{key}"] = ENERGY_UNITS
+            units[f"final_{key}"] = energy_units(lattice.dim)
         scale = (
             energies["kinetic"]
             + energies["elastic"]

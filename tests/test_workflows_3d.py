@@ -1,0 +1,117 @@
+"""The workflows on a 3D scene: resume bit for bit, sweeps with one compile (their summary
+in 3D terms), gradients through `observe` against central differences, the presets."""
+
+import os
+import signal
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from helpers import assert_same_datasets
+
+import pdfrac_jax as pf
+
+
+def _block(horizon_ratio=3.0, end=40e-6, **changes):
+    """A notched 48 x 40 x 8 mm glass block pulled apart: bonds break within 40 us."""
+    d = pf.load_scene("notched_block").to_dict()
+    d["grid"]["horizon"] = horizon_ratio * d["grid"]["spacing"]
+    d["body"]["upper"] = [0.048, 0.04, 0.008]
+    d["precrack"][0].update(lower=[0.0, 0.02, 0.0], upper=[0.016, 0.02, 0.008])
+    d["load"][0]["region"].update(lower=[0.0, 0.034, 0.0], upper=[0.048, 0.04, 0.008])
+    d["load"][1]["region"].update(upper=[0.048, 0.006, 0.008])
+    for load in d["load"]:
+        load["force"] = [0.0, 1.4 * load["force"][1], 0.0]
+    d["time"]["end"] = end
+    d["output"] = {"every": 8e-6, "fields": ["u", "damage"]}
+    d.update(changes)
+    return pf.Scene.from_dict(d)
+
+
+def test_a_killed_3d_run_resumes_bit_for_bit(tmp_path):
+    setup = _block(horizon_ratio=2.0).build()  # m = 2: quick to compile, three times
+    whole = tmp_path / "whole.h5"
+    pf.solve(setup, output=str(whole))
+    part = tmp_path / "part.h5"
+    frames = {"n": 0}
+
+    def interrupt_at_the_third_frame(t, frame):
+        frames["n"] += 1
+        if frames["n"] == 3:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    with pytest.raises(pf.RunInterrupted):
+        pf.solve(setup, output=str(part), on_frame=interrupt_at_the_third_frame)
+    sol = pf.solve(setup, output=str(part), resume=True)
+    assert int(sol.state.step) == setup.n_steps
+    assert_same_datasets(whole, part)
+
+
+def test_a_3d_sweep_is_its_members_and_reads_out_the_crack_area(tmp_path):
+    scene = _block()
+    sweep = pf.Sweep.from_scene(scene, {"load.0.force.1": [0.7e9, 0.84e9]})
+    out = tmp_path / "sweep.h5"
+    swept = pf.solve_sweep(sweep, output=str(out))
+    assert swept.status == ["completed", "completed"]
+    data = pf.read_sweep(str(out))
+    assert data.z is not None and data.z.shape == (4,)
+    alone = pf.solve(sweep.scenes[1].build())
+    np.testing.assert_array_equal(data.field("u", 1), np.asarray(alone.fields["u"]))
+    # The stronger pull breaks more: a larger grown area; Griffith F / (Gc A) near 1.
+    area = data.summary["crack_area"]
+    assert np.all(area > 0) and area[1] > area[0]
+    assert np.all(np.abs(data.summary["griffith_ratio"] - 1) < 0.5)
+    assert "crack_length" not in data.summary
+
+
+def test_gradient_through_a_3d_run_matches_central_differences():
+    """d/d(load factor) of probe displacements and the kinetic energy over 40 steps of
+    a fracturing 3D block (m = 2: the unrolled step; the rows' gradient is the 2D
+    tests' and `pytest -m slow`'s)."""
+    setup = _block(horizon_ratio=2.0, precision="float64").build()
+    lattice = setup.simulation.lattice
+    probe = pf.Probe.at(lattice, [[0.03, 0.03, 0.004], [0.02, 0.012, 0.002]], "u")
+
+    def observed(factor):
+        scaled = eqx.tree_at(
+            lambda s: s.simulation.loads[0].field, setup, setup.simulation.loads[0].field * factor
+        )
+        obs = pf.observe(scaled, {"p": probe, "K": pf.Energy("kinetic")}, every=10, n_steps=40)
+        return jnp.sum(obs["K"]) * 1e3 + jnp.sum(obs["p"][..., 1]) * 1e6
+
+    grad = float(jax.grad(observed)(1.0))
+    step = 1e-5
+    central = float((observed(1.0 + step) - observed(1.0 - step)) / (2 * step))
+    assert grad == pytest.approx(central, rel=1e-7)
+
+
+@pytest.mark.slow  # reverse mode through the rows' scan in 3D compiles for ~50 s
+def test_gradient_through_a_3d_run_on_rows_matches_central_differences():
+    setup = _block(precision="float64").build()
+    assert len(setup.simulation.lattice.offsets) == 46
+    probe = pf.Probe.at(setup.simulation.lattice, [[0.03, 0.03, 0.004]], "u")
+
+    def observed(factor):
+        scaled = eqx.tree_at(
+            lambda s: s.simulation.loads[0].field, setup, setup.simulation.loads[0].field * factor
+        )
+        obs = pf.observe(scaled, {"p": probe, "K": pf.Energy("kinetic")}, every=10, n_steps=40)
+        return jnp.sum(obs["K"]) * 1e3 + jnp.sum(obs["p"][..., 1]) * 1e6
+
+    grad = float(jax.grad(observed)(1.0))
+    central = float((observed(1.0 + 1e-5) - observed(1.0 - 1e-5)) / 2e-5)
+    assert grad == pytest.approx(central, rel=1e-7)
+
+
+def test_the_presets_scale_a_3d_grid():
+    default = _block().build()
+    for preset, factor in (("fast", 2.0), ("accurate", 0.5)):
+        setup = _block(preset=preset).build()
+        lat = setup.simulation.lattice
+        assert float(lat.spacing) == pytest.approx(
+            factor * float(default.simulation.lattice.spacing)
+        )
+        assert lat.shape == tuple(round(n / factor) for n in default.simulation.lattice.shape)
+        assert len(lat.offsets) == 46  # the same m = 3 stencil
