@@ -41,6 +41,7 @@ nav:
       - Held, pushed and struck: conditions.md
       - Contact and impactors: contact.md
       - Equilibrium, quasi-static loading: quasi-static.md
+      - Three dimensions: three-d.md
   - Running:
       - Command line: cli.md
       - Python: python.md
