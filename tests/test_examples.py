@@ -5,16 +5,18 @@ import re
 import subprocess
 import sys
 
+import pytest
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
-def _run(script, *args):
+def _run(script, *args, timeout=300):
     out = subprocess.run(
         [sys.executable, str(ROOT / "examples" / script), *args],
         check=True,
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=timeout,
     )
     return out.stdout
 
@@ -89,3 +91,21 @@ def test_glass_impact_example_keeps_its_energy_balance(tmp_path):
     drift = float(re.search(r"max \|K \+ E \+ D - K\(0\)\| = ([0-9.e+-]+)", out).group(1))
     assert drift < 1e-2
     assert float(re.search(r"D / K\(0\) = ([0-9.]+)", out).group(1)) > 0.05  # it breaks
+
+
+def test_penny_crack_example_opens_as_sneddon_says(tmp_path):
+    out = _run("penny_crack.py", "--out", str(tmp_path))
+    scale = float(re.search(r"profile scale: .* \(([+-][0-9.]+)%\)", out).group(1))
+    radius = float(re.search(r"effective radius ([0-9.]+) mm for a = 6.00 mm", out).group(1))
+    # A 24^3 block: the finite block opens the crack a few per cent more than Sneddon's
+    # infinite body; the nonlocal crack reaches a fraction of a spacing past its cut.
+    assert 2.0 < scale < 12.0 and 6.0 < radius < 6.5
+    assert (tmp_path / "penny_crack.png").exists()
+
+
+@pytest.mark.slow  # 16 load steps with breaking on a 24^3 block (~4 min)
+def test_penny_crack_grows_below_griffith_on_a_cohesive_length_crack():
+    out = _run("penny_crack.py", "--growth", timeout=1200)
+    ratio = float(re.search(r"grows at sigma = [0-9.]+ MPa \(([0-9.]+) sigma_c", out).group(1))
+    assert 0.4 < ratio < 0.8  # a = 6 mm against the cohesive length 3.5 mm: not Griffith's
+    assert "unstable" in out
