@@ -3,6 +3,13 @@ strip between them driven at 16.5 m/s as the peers drive it (no impactor body); 
 angle at which a crack leaves each notch tip, beside the experiment's ~70 degrees.
 
     python examples/kalthoff_winkler.py [--out DIR] [--spacing 0.5e-3] [--end 90e-6]
+                                        [--thickness 9e-3]
+
+With --thickness the plate is a 3D block of that thickness (z), 200 x 100 x 9 mm as in
+Peridynamics.jl's tutorial: the notches are flat rectangles through the thickness, the
+driven strip and its no-fail band boxes through it, the calibration the 3D closed form
+(nu = 1/4), and the angle is read off every layer of nodes across the thickness (the
+mid-layer's printed with the layers' range).
 
 Plate 100 mm along the impact (x) by 200 mm (y), notches from (0, +-25 mm) to
 (50 mm, +-25 mm), cut bonds at t = 0. Material: E = 190 GPa, rho = 8000 kg/m^3,
@@ -36,24 +43,39 @@ NOTCH_Y = 0.025
 NOTCH_LENGTH = 0.05
 
 
-def kalthoff_scene(spacing: float, end: float, speed: float = 16.5) -> pf.Scene:
+def kalthoff_scene(
+    spacing: float, end: float, speed: float = 16.5, thickness: float = 0.0
+) -> pf.Scene:
     h = spacing
     eps = 3 * h
     inner = NOTCH_Y - 0.5 * h  # the driven strip stops short of the notch faces
+    three_d = thickness > 0
+    z = ((0.0,), (thickness,)) if three_d else ((), ())
+
+    shape = "box" if three_d else "rectangle"
+
+    def box(lower, upper):
+        return sc.ShapeSpec(shape=shape, lower=(*lower, *z[0]), upper=(*upper, *z[1]))
+
+    def notch(sign):
+        if three_d:
+            return sc.PrecrackSpec(
+                lower=(0.0, sign * NOTCH_Y, 0.0), upper=(NOTCH_LENGTH, sign * NOTCH_Y, thickness)
+            )
+        return sc.PrecrackSpec(start=(0.0, sign * NOTCH_Y), end=(NOTCH_LENGTH, sign * NOTCH_Y))
+
+    where = f"3D, {thickness * 1e3:g} mm thick" if three_d else "2D"
     return pf.Scene(
-        title=f"Kalthoff-Winkler edge impact, 2D, {speed} m/s, h = {h * 1e3:g} mm",
+        title=f"Kalthoff-Winkler edge impact, {where}, {speed} m/s, h = {h * 1e3:g} mm",
         grid=sc.GridSpec(spacing=h, horizon=eps),
-        body=sc.BodySpec(shape="rectangle", lower=(0.0, -0.1), upper=(0.1, 0.1)),
+        body=sc.BodySpec(shape=shape, lower=(0.0, -0.1, *z[0]), upper=(0.1, 0.1, *z[1])),
         material=sc.MaterialSpec(youngs_modulus=190e9, fracture_energy=22.2e3, density=8000.0),
         model=sc.ModelSpec(potential="convex_concave", compression_ratio=10.0),
-        precrack=tuple(
-            sc.PrecrackSpec(start=(0.0, s * NOTCH_Y), end=(NOTCH_LENGTH, s * NOTCH_Y))
-            for s in (1.0, -1.0)
-        ),
+        precrack=tuple(notch(s) for s in (1.0, -1.0)),
         motion=(
             sc.MotionSpec(
                 name="impact",
-                region=sc.ShapeSpec(shape="rectangle", lower=(0.0, -inner), upper=(eps, inner)),
+                region=box((0.0, -inner), (eps, inner)),
                 kind="velocity",
                 components=("x",),
                 value=(speed,),
@@ -61,11 +83,7 @@ def kalthoff_scene(spacing: float, end: float, speed: float = 16.5) -> pf.Scene:
                 duration=1e-6,
             ),
         ),
-        no_fail=(
-            sc.NoFailSpec(
-                region=sc.ShapeSpec(shape="rectangle", lower=(0.0, -inner), upper=(eps, inner))
-            ),
-        ),
+        no_fail=(sc.NoFailSpec(region=box((0.0, -inner), (eps, inner))),),
         time=sc.TimeSpec(end=end),
         output=sc.OutputSpec(every=end / 45, fields=("damage",), extra=()),
     )
@@ -129,9 +147,10 @@ def main(argv=None):
     parser.add_argument("--spacing", type=float, default=0.5e-3, help="grid spacing h (m)")
     parser.add_argument("--end", type=float, default=90e-6, help="simulated time (s)")
     parser.add_argument("--out", default=None, help="folder for the run and the figure")
+    parser.add_argument("--thickness", type=float, default=0.0, help="3D: thickness (m)")
     args = parser.parse_args(argv)
 
-    scene = kalthoff_scene(args.spacing, args.end)
+    scene = kalthoff_scene(args.spacing, args.end, thickness=args.thickness)
     setup = scene.build()
     pot = setup.simulation.model.potential
     output = None
@@ -140,8 +159,12 @@ def main(argv=None):
         output = os.path.join(args.out, "kalthoff_winkler.h5")
     sol = pf.solve(setup, output=output, overwrite=True, keep_frames=True)
     lattice = setup.simulation.lattice
-    x, y = lattice.coordinates()
+    x, y = lattice.coordinates()[:2]
     damage = sol.fields["damage"][-1]
+    layers = []
+    if lattice.dim == 3:  # every layer across the thickness; the mid-layer is reported
+        layers = [angles(damage[:, :, k], x, y) for k in range(lattice.shape[2])]
+        damage = damage[:, :, lattice.shape[2] // 2]
     result = angles(damage, x, y)
     e = sol.energies
     scale = e["kinetic"] + e["elastic"] + e["damage"] + np.abs(e["external_work"])
@@ -151,8 +174,9 @@ def main(argv=None):
         f"wall {sol.wall_time:.1f} s"
     )
     print(
-        f"C+ = {float(pot.C_tension):.4g} J/m^2 (3 pi G0), C- = {float(pot.C_compression):.4g} "
-        f"J/m^2, g''(0) = {float(pot.stiffness):.4g} J/m^3 (48 mu)"
+        f"C+ = {float(pot.C_tension):.4g} J/m^2, C- = {float(pot.C_compression):.4g} J/m^2, "
+        f"g''(0) = {float(pot.stiffness):.4g} J/m^3"
+        + (" (3 pi G0 and 48 mu)" if lattice.dim == 2 else " (the 3D closed forms)")
     )
     for name in ("upper", "lower"):
         a = result[name]
@@ -161,8 +185,15 @@ def main(argv=None):
             f"(outward; spread {a['spread']:.1f} deg, {a['nodes']} nodes, reach "
             f"{a['reach'] * 1e3:.1f} mm); experiment ~70 deg"
         )
+    for name in ("upper", "lower") if layers else ():
+        spread = [a[name]["outward_angle"] for a in layers]
+        print(
+            f"{name} notch tip over the {len(layers)} layers: {np.nanmin(spread):.1f} to "
+            f"{np.nanmax(spread):.1f} deg (mean {np.nanmean(spread):.1f})"
+        )
     print(f"energy residual: max {residual:.2e} of K + E + D + |W_ext|")
-    print(f"impact force at the end: {sol.reactions['impact']['force'][-1, 0]:.4g} N/m")
+    unit = "N" if lattice.dim == 3 else "N/m"
+    print(f"impact force at the end: {sol.reactions['impact']['force'][-1, 0]:.4g} {unit}")
     if args.out:
         path = os.path.join(args.out, "kalthoff_winkler.png")
         plot(damage, x, y, result, f"{scene.title}\ndamage at {sol.times[-1] * 1e6:.0f} us", path)

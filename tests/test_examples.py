@@ -86,6 +86,18 @@ def test_kalthoff_winkler_example_grows_cracks_at_a_steep_outward_angle(tmp_path
     assert (tmp_path / "kalthoff_winkler.png").exists()
 
 
+@pytest.mark.slow  # 180 steps of a 20 k-node 3D block (~25 s)
+def test_kalthoff_winkler_example_in_3d_grows_the_same_cracks_through_the_thickness():
+    out = _run("kalthoff_winkler.py", "--spacing", "2e-3", "--thickness", "9e-3")
+    assert "(50, 100, 4) nodes" in out
+    angles = [float(a) for a in re.findall(r"crack at ([0-9.+-]+) deg", out)]
+    assert len(angles) == 2 and all(35 < a < 75 for a in angles)
+    assert abs(angles[0] - angles[1]) < 10
+    for low, high in re.findall(r"layers: ([0-9.+-]+) to ([0-9.+-]+) deg", out):
+        assert float(high) - float(low) < 5  # a through-thickness crack: each layer alike
+    assert float(re.search(r"energy residual: max ([0-9.e+-]+)", out).group(1)) < 1e-2
+
+
 def test_glass_impact_example_keeps_its_energy_balance(tmp_path):
     out = _run("glass_impact.py", "--end", "60e-6", "--out", str(tmp_path))
     drift = float(re.search(r"max \|K \+ E \+ D - K\(0\)\| = ([0-9.e+-]+)", out).group(1))
@@ -109,3 +121,11 @@ def test_penny_crack_grows_below_griffith_on_a_cohesive_length_crack():
     ratio = float(re.search(r"grows at sigma = [0-9.]+ MPa \(([0-9.]+) sigma_c", out).group(1))
     assert 0.4 < ratio < 0.8  # a = 6 mm against the cohesive length 3.5 mm: not Griffith's
     assert "unstable" in out
+
+
+@pytest.mark.slow  # the thin slab's step is slow (a 3-node minor axis; ~45 s)
+def test_glass_slab_example_branches_near_the_plate():
+    out = _run("glass_slab.py", "--spacing", "8e-3", "--layers", "3", "--end", "450e-6")
+    times = [float(t) for t in re.findall(r"branching: ([0-9]+) us", out)]
+    assert len(times) == 2 and abs(times[0] - times[1]) <= 60  # 2D plate, 3D slab
+    assert "(120, 60, 3) nodes" in out
