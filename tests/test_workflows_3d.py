@@ -3,6 +3,7 @@ in 3D terms), gradients through `observe` against central differences, the prese
 
 import os
 import signal
+import warnings
 
 import equinox as eqx
 import jax
@@ -108,7 +109,12 @@ def test_gradient_through_a_3d_run_on_rows_matches_central_differences():
 def test_the_presets_scale_a_3d_grid():
     default = _block().build()
     for preset, factor in (("fast", 2.0), ("accurate", 0.5)):
-        setup = _block(preset=preset).build()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            setup = _block(preset=preset).build()
+        assert caught or preset == "accurate"  # fast: the 6 mm bands hold 2 rows, not 3
+        for w in caught:  # a load band's total moves with the rows it holds: in N in 3D
+            assert "N/m" not in str(w.message) and " N (x " in str(w.message)
         lat = setup.simulation.lattice
         assert float(lat.spacing) == pytest.approx(
             factor * float(default.simulation.lattice.spacing)

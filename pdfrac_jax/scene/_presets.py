@@ -42,7 +42,7 @@ def preset_refusal(name: str, exc: Exception):
 
 def load_totals(scene) -> list[float]:
     """Per [[load]], the magnitude of its total force sum_x |B| V over the nodes it covers
-    (N/m per unit thickness in 2D) on the scene's own grid."""
+    (N/m per unit thickness in 2D, N in 3D) on the scene's own grid."""
     import numpy as np
 
     from .._lattice import _grid_points, grid_shape
@@ -64,13 +64,16 @@ def preset_load_changes(scene, preset_scene, name: str) -> list[str]:
     """What a preset does to each body-force load's total (a band the new spacing
     resolves with another number of rows holds another force): one line per load
     whose total moves by more than 1%."""
+    from .._fields import force_units
+
     lines = []
+    units = force_units(scene.body.build().dimension)
     before, after = load_totals(scene), load_totals(preset_scene)
     for i, (a, b) in enumerate(zip(before, after, strict=True)):
         if abs(b - a) > 0.01 * a:
             ratio = f"x {b / a:.3g}" if a > 0 else "none before"
             lines.append(
-                f"preset {name!r} changes load[{i}]'s total from {a:.4g} to {b:.4g} N/m "
+                f"preset {name!r} changes load[{i}]'s total from {a:.4g} to {b:.4g} {units} "
                 f"({ratio}: its region holds a different number of node rows at "
                 f"grid.spacing = {preset_scene.grid.spacing:.4g} m); a [[traction]] on the "
                 "edge keeps its total at every spacing"
