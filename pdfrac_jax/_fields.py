@@ -83,6 +83,11 @@ def force_units(dim: int) -> str:
     return "N/m" if dim == 2 else "N"
 
 
+def reaction_units(key: str, dim: int) -> str:
+    """Units of a reaction series ("force" or "displacement") of a dim-D run."""
+    return force_units(dim) if key == "force" else "m"
+
+
 ENERGY_NAMES = (
     "kinetic",
     "elastic",

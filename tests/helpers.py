@@ -1,5 +1,8 @@
 """Small builders shared by the tests (float64 unless asked)."""
 
+import os
+import signal
+
 import jax.numpy as jnp
 import numpy as np
 
@@ -10,12 +13,16 @@ GC = 135.0
 RHO = 2440.0
 
 
-def glass_model(dtype=jnp.float64, degradation=None, influence=None, potential="exponential"):
+def glass_model(
+    dtype=jnp.float64, degradation=None, influence=None, potential="exponential", dim=2
+):
+    """Glass calibrated by the dim-D closed forms (mu = 3E/8 in 2D, 2E/5 in 3D)."""
     influence = influence or pf.LinearInfluence()
-    from pdfrac_jax.calibrate import bond_energy_for, bond_stiffness_for
+    from pdfrac_jax.calibrate import bond_energy_for, bond_stiffness_for, shear_from_youngs
 
-    C = float(bond_energy_for(GC, influence, 2))
-    k = float(bond_stiffness_for(MU, influence, 2))
+    mu = MU if dim == 2 else shear_from_youngs(72e9, dim)
+    C = float(bond_energy_for(GC, influence, dim))
+    k = float(bond_stiffness_for(mu, influence, dim))
     if potential == "exponential":
         pot = pf.ExponentialPotential(jnp.asarray(C, dtype), jnp.asarray(k / (2 * C), dtype))
     else:
@@ -105,3 +112,16 @@ def wait_for(path, timeout: float = 60.0) -> None:
     while not os.path.exists(path):
         assert time.monotonic() < end, f"{path} never appeared"
         time.sleep(0.02)
+
+
+def sigint_at_frame(n: int):
+    """An `on_frame` callback that sends this process SIGINT at the n-th frame written
+    (a user's Ctrl-C in the middle of a run)."""
+    seen = {"frames": 0}
+
+    def on_frame(t, frame):
+        seen["frames"] += 1
+        if seen["frames"] == n:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    return on_frame

@@ -12,7 +12,7 @@ import time
 import h5py
 import numpy as np
 import pytest
-from helpers import assert_same_datasets, h5_datasets, pdfrac_command, wait_for
+from helpers import assert_same_datasets, h5_datasets, pdfrac_command, sigint_at_frame, wait_for
 
 import pdfrac_jax as pf
 from pdfrac_jax.scene import builtin_scene_text
@@ -137,15 +137,8 @@ def test_resume_from_python_continues_the_same_setup(tmp_path):
     whole = tmp_path / "whole.h5"
     pf.solve(setup, output=str(whole))
     part = tmp_path / "part.h5"
-    stop_at = {"n": 0}
-
-    def stop_after_four_frames(t, frame):
-        stop_at["n"] += 1
-        if stop_at["n"] == 4:
-            os.kill(os.getpid(), signal.SIGINT)
-
     with pytest.raises(pf.RunInterrupted) as err:
-        pf.solve(setup, output=str(part), on_frame=stop_after_four_frames, restart_every=None)
+        pf.solve(setup, output=str(part), on_frame=sigint_at_frame(4), restart_every=None)
     assert err.value.signal_name == "SIGINT" and 0 < err.value.step < setup.n_steps
     with pytest.raises(pf.RunFileError, match="exists; pass --overwrite"):
         pf.solve(setup, output=str(part))

@@ -10,12 +10,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import GC, RHO, random_field
+from helpers import GC, RHO, glass_model, random_field
 
 import pdfrac_jax as pf
 from pdfrac_jax.calibrate import (
-    bond_energy_for,
-    bond_stiffness_for,
     lattice_elasticity_tensor,
     lattice_fracture_energy,
     shear_from_youngs,
@@ -29,21 +27,7 @@ MU3 = shear_from_youngs(72e9, 3)  # 2E/5: a bond-based 3D solid has nu = 1/4
 
 def glass_3d(dtype=jnp.float64, degradation=None, potential="exponential"):
     """Glass calibrated by the 3D closed forms (J = 1 - s)."""
-    influence = pf.LinearInfluence()
-    C = float(bond_energy_for(GC, influence, 3))
-    k = float(bond_stiffness_for(MU3, influence, 3))
-    if potential == "exponential":
-        pot = pf.ExponentialPotential(jnp.asarray(C, dtype), jnp.asarray(k / (2 * C), dtype))
-    else:
-        pot = pf.ConvexConcavePotential(
-            jnp.asarray(k, dtype), jnp.asarray(C, dtype), jnp.asarray(10 * C, dtype)
-        )
-    return pf.Model(
-        potential=pot,
-        density=jnp.asarray(RHO, dtype),
-        influence=influence,
-        degradation=degradation or pf.InstantBreak(3.0),
-    )
+    return glass_model(dtype, degradation, potential=potential, dim=3)
 
 
 def _force(model, lat, u, intact=None):

@@ -1,8 +1,6 @@
 """The workflows on a 3D scene: resume bit for bit, sweeps with one compile (their summary
 in 3D terms), gradients through `observe` against central differences, the presets."""
 
-import os
-import signal
 import warnings
 
 import equinox as eqx
@@ -10,7 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import assert_same_datasets
+from helpers import assert_same_datasets, sigint_at_frame
 
 import pdfrac_jax as pf
 
@@ -36,15 +34,8 @@ def test_a_killed_3d_run_resumes_bit_for_bit(tmp_path):
     whole = tmp_path / "whole.h5"
     pf.solve(setup, output=str(whole))
     part = tmp_path / "part.h5"
-    frames = {"n": 0}
-
-    def interrupt_at_the_third_frame(t, frame):
-        frames["n"] += 1
-        if frames["n"] == 3:
-            os.kill(os.getpid(), signal.SIGINT)
-
     with pytest.raises(pf.RunInterrupted):
-        pf.solve(setup, output=str(part), on_frame=interrupt_at_the_third_frame)
+        pf.solve(setup, output=str(part), on_frame=sigint_at_frame(3))
     sol = pf.solve(setup, output=str(part), resume=True)
     assert int(sol.state.step) == setup.n_steps
     assert_same_datasets(whole, part)
@@ -67,13 +58,10 @@ def test_a_3d_sweep_is_its_members_and_reads_out_the_crack_area(tmp_path):
     assert "crack_length" not in data.summary
 
 
-def test_gradient_through_a_3d_run_matches_central_differences():
-    """d/d(load factor) of probe displacements and the kinetic energy over 40 steps of
-    a fracturing 3D block (m = 2: the unrolled step; the rows' gradient is the 2D
-    tests' and `pytest -m slow`'s)."""
-    setup = _block(horizon_ratio=2.0, precision="float64").build()
-    lattice = setup.simulation.lattice
-    probe = pf.Probe.at(lattice, [[0.03, 0.03, 0.004], [0.02, 0.012, 0.002]], "u")
+def _load_gradient(setup, points):
+    """d/d(load factor) at 1 of probe u_y and the kinetic energy over 40 steps: by
+    reverse mode through `observe` and by central differences (step 1e-5)."""
+    probe = pf.Probe.at(setup.simulation.lattice, points, "u")
 
     def observed(factor):
         scaled = eqx.tree_at(
@@ -82,9 +70,16 @@ def test_gradient_through_a_3d_run_matches_central_differences():
         obs = pf.observe(scaled, {"p": probe, "K": pf.Energy("kinetic")}, every=10, n_steps=40)
         return jnp.sum(obs["K"]) * 1e3 + jnp.sum(obs["p"][..., 1]) * 1e6
 
-    grad = float(jax.grad(observed)(1.0))
     step = 1e-5
-    central = float((observed(1.0 + step) - observed(1.0 - step)) / (2 * step))
+    central = (observed(1.0 + step) - observed(1.0 - step)) / (2 * step)
+    return float(jax.grad(observed)(1.0)), float(central)
+
+
+def test_gradient_through_a_3d_run_matches_central_differences():
+    """Over 40 steps of a fracturing 3D block (m = 2: the unrolled step; the rows'
+    gradient is the 2D tests' and `pytest -m slow`'s)."""
+    setup = _block(horizon_ratio=2.0, precision="float64").build()
+    grad, central = _load_gradient(setup, [[0.03, 0.03, 0.004], [0.02, 0.012, 0.002]])
     assert grad == pytest.approx(central, rel=1e-7)
 
 
@@ -92,17 +87,7 @@ def test_gradient_through_a_3d_run_matches_central_differences():
 def test_gradient_through_a_3d_run_on_rows_matches_central_differences():
     setup = _block(precision="float64").build()
     assert len(setup.simulation.lattice.offsets) == 46
-    probe = pf.Probe.at(setup.simulation.lattice, [[0.03, 0.03, 0.004]], "u")
-
-    def observed(factor):
-        scaled = eqx.tree_at(
-            lambda s: s.simulation.loads[0].field, setup, setup.simulation.loads[0].field * factor
-        )
-        obs = pf.observe(scaled, {"p": probe, "K": pf.Energy("kinetic")}, every=10, n_steps=40)
-        return jnp.sum(obs["K"]) * 1e3 + jnp.sum(obs["p"][..., 1]) * 1e6
-
-    grad = float(jax.grad(observed)(1.0))
-    central = float((observed(1.0 + 1e-5) - observed(1.0 - 1e-5)) / 2e-5)
+    grad, central = _load_gradient(setup, [[0.03, 0.03, 0.004]])
     assert grad == pytest.approx(central, rel=1e-7)
 
 

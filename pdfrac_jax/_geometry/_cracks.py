@@ -11,7 +11,7 @@ import equinox as eqx
 import numpy as np
 
 from .._errors import SceneError
-from ._shapes import AbstractShape, _vector, unit_vector
+from ._shapes import AbstractShape, finite_point, unit_vector
 
 CRACKS_3D = (
     "in 3D a pre-crack is planar: a rectangle (lower and upper, equal in one coordinate), "
@@ -62,8 +62,8 @@ class Segment(AbstractCrack):
     end: tuple[float, ...] = eqx.field(static=True)
 
     def __init__(self, start, end):
-        self.start = _vector("precrack.start", start)
-        self.end = _vector("precrack.end", end)
+        self.start = finite_point("precrack.start", start)
+        self.end = finite_point("precrack.end", end)
 
     def __check_init__(self):
         if len(self.start) != 2 or len(self.end) != 2:
@@ -162,7 +162,7 @@ class PolygonCrack(PlanarCrack):
 
     def __init__(self, vertices):
         try:
-            rows = [_vector(f"precrack.vertices[{i}]", v) for i, v in enumerate(vertices)]
+            rows = [finite_point(f"precrack.vertices[{i}]", v) for i, v in enumerate(vertices)]
         except TypeError:
             raise SceneError(
                 f"precrack.vertices = {vertices!r} must be a list of points."
@@ -189,8 +189,8 @@ class PolygonCrack(PlanarCrack):
 
     @classmethod
     def rectangle(cls, lower, upper) -> "PolygonCrack":
-        lo = np.asarray(_vector("precrack.lower", lower))
-        hi = np.asarray(_vector("precrack.upper", upper))
+        lo = np.asarray(finite_point("precrack.lower", lower))
+        hi = np.asarray(finite_point("precrack.upper", upper))
         if lo.size != 3 or hi.size != 3:
             raise SceneError(
                 f"precrack.lower = {list(lower)} and upper = {list(upper)}: a rectangular "
@@ -249,7 +249,7 @@ class DiscCrack(PlanarCrack):
     radius: float = eqx.field(static=True)
 
     def __init__(self, center, normal, radius):
-        self.center = _vector("precrack.center", center)
+        self.center = finite_point("precrack.center", center)
         self.normal_vector = unit_vector("precrack.normal", normal)
         self.radius = float(radius)
 

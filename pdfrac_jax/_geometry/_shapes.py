@@ -24,7 +24,8 @@ class AbstractShape(eqx.Module):
         """Axis-aligned bounding box (lower, upper)."""
 
 
-def _vector(name, value):
+def finite_point(name, value):
+    """`value` as a tuple of 2 or 3 finite floats (m); else SceneError naming `name`."""
     arr = np.asarray(value, dtype=np.float64)
     if arr.ndim != 1 or arr.size not in (2, 3) or not np.all(np.isfinite(arr)):
         raise SceneError(f"{name} = {value!r} must be a finite point with 2 or 3 coordinates (m).")
@@ -33,7 +34,7 @@ def _vector(name, value):
 
 def unit_vector(name, value):
     """`value` (a nonzero 2- or 3-vector) scaled to length 1."""
-    v = np.asarray(_vector(name, value))
+    v = np.asarray(finite_point(name, value))
     norm = float(np.linalg.norm(v))
     if not norm > 0:
         raise SceneError(f"{name} = {list(value)!r} is the zero vector; give a direction.")
@@ -47,8 +48,8 @@ class Rectangle(AbstractShape):
     upper: tuple[float, ...] = eqx.field(static=True)
 
     def __init__(self, lower, upper):
-        self.lower = _vector("rectangle.lower", lower)
-        self.upper = _vector("rectangle.upper", upper)
+        self.lower = finite_point("rectangle.lower", lower)
+        self.upper = finite_point("rectangle.upper", upper)
 
     def __check_init__(self):
         if len(self.lower) != len(self.upper):
@@ -81,7 +82,7 @@ class Circle(AbstractShape):
     radius: float = eqx.field(static=True)
 
     def __init__(self, center, radius):
-        self.center = _vector("circle.center", center)
+        self.center = finite_point("circle.center", center)
         self.radius = float(radius)
 
     def __check_init__(self):
@@ -111,7 +112,7 @@ class Cylinder(AbstractShape):
     length: float = eqx.field(static=True)
 
     def __init__(self, center, axis, radius, length):
-        self.center = _vector("cylinder.center", center)
+        self.center = finite_point("cylinder.center", center)
         self.axis = unit_vector("cylinder.axis", axis)
         self.radius = float(radius)
         self.length = float(length)

@@ -10,7 +10,7 @@ import numpy as np
 
 from .._conditions import AXES
 from .._errors import RunFileError, RunInterrupted, SimulationError
-from .._fields import ENERGY_NAMES, FIELDS, energy_units, force_units
+from .._fields import ENERGY_NAMES, FIELDS, energy_units, reaction_units
 from ._layout import (
     Series,
     check_output,
@@ -272,7 +272,7 @@ def _condition_layout(f, conditions: dict, frame_shapes: dict) -> None:
         "impactor's centre (m); [frame, motion, axis]"
     )
     for key, shape in frame_shapes["reactions"].items():
-        units = force_units(shape.shape[-1]) if key == "force" else "m"
+        units = reaction_units(key, shape.shape[-1])  # [n_motions, d]
         new_series(f, f"reactions/{key}", shape.dtype, units, shape.shape)
 
 

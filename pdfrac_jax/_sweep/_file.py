@@ -28,7 +28,7 @@ import h5py
 import numpy as np
 
 from .._errors import RunFileError, RunInterrupted
-from .._fields import ENERGY_NAMES, FIELDS, energy_units, force_units
+from .._fields import ENERGY_NAMES, FIELDS, energy_units, reaction_units
 from .._runfile._layout import file_shape, open_run_file, to_file_layout, write_grid
 from .._runfile._restart import RestartSlots
 from .._runfile._writer import create_in_place, reaction_labels
@@ -137,7 +137,7 @@ class SweepWriter:
                         (n, len(save_steps)) + shape.shape,
                         shape.dtype,
                         fillvalue=np.nan,
-                    ).attrs["units"] = force_units(lattice.dim) if key == "force" else "m"
+                    ).attrs["units"] = reaction_units(key, lattice.dim)
             fg = f.create_group("fields")
             for name, steps in field_steps.items():
                 spec = FIELDS[name]

@@ -6,6 +6,7 @@ import numpy as np
 
 from .._runfile import RunData
 from ..scene import Scene
+from ._cracks import CRACK_THRESHOLD
 from ._cracks_3d import AXIS_NAMES, crack_history_3d
 from ._waves import rayleigh_speed
 
@@ -115,7 +116,7 @@ def draw_3d(run: RunData, result: dict, plt, save, slices=()) -> None:
 
     hist = result["history"]
     # When each column (along the crack normal) first held a cracked node.
-    cracked = run.fields["damage"] > 0.3
+    cracked = run.fields["damage"] > CRACK_THRESHOLD
     column = cracked.any(axis=1 + hist.normal_axis)  # [frame, x, layer]
     first = np.where(column.any(axis=0), np.argmax(column, axis=0), -1)
     times = np.asarray(run.field_times["damage"]) * 1e6
@@ -130,7 +131,8 @@ def draw_3d(run: RunData, result: dict, plt, save, slices=()) -> None:
     ax.set(
         xlabel="x (m)",
         ylabel=f"{AXIS_NAMES[hist.layer_axis]} (m)",
-        title=f"crack surface seen along {AXIS_NAMES[hist.normal_axis]} (damage > 0.3)",
+        title=f"crack surface seen along {AXIS_NAMES[hist.normal_axis]} (damage > "
+        f"{CRACK_THRESHOLD})",
     )
     save(fig, "crack_surface.png")
 

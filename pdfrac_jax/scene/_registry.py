@@ -14,7 +14,7 @@ from .._degradation import (
     TimeIntegratedDegradation,
 )
 from .._errors import SceneError
-from .._geometry import Circle, Cylinder, Rectangle
+from .._geometry import Circle, Cylinder, DiscCrack, PolygonCrack, Rectangle, Segment
 from .._influence import ConstantInfluence, LinearInfluence, PolynomialInfluence, PowerInfluence
 from .._loads import ConstantInTime, Pulse, Ramp
 from .._potential import ConvexConcavePotential, ExponentialPotential
@@ -95,3 +95,12 @@ SHAPES = {
 }
 SHAPES["box"] = SHAPES["rectangle"]  # the 3D names of the same shapes
 SHAPES["sphere"] = SHAPES["circle"]
+
+PRECRACKS = {
+    "segment": Entry(Segment, {"start": "start", "end": "end"}),
+    "rectangle": Entry(PolygonCrack.rectangle, {"lower": "lower", "upper": "upper"}),
+    "polygon": Entry(PolygonCrack, {"vertices": "vertices"}),
+    "disc": Entry(DiscCrack, {"center": "center", "normal": "normal", "radius": "radius"}),
+}
+# The keys that name each kind of pre-crack (a scene gives exactly one kind's).
+PRECRACK_KEYS = {kind: tuple(e.arguments.values()) for kind, e in PRECRACKS.items()}

@@ -9,16 +9,17 @@ import numpy as np
 
 from .._closed_form import check_poisson, shear_from_youngs
 from .._errors import SceneError
-from .._geometry import (
-    AbstractCrack,
-    AbstractShape,
-    DiscCrack,
-    PolygonCrack,
-    Segment,
-    ShapeDifference,
-    ShapeUnion,
+from .._geometry import AbstractCrack, AbstractShape, ShapeDifference, ShapeUnion
+from ._registry import (
+    DEGRADATIONS,
+    INFLUENCES,
+    POTENTIALS,
+    PRECRACK_KEYS,
+    PRECRACKS,
+    SHAPES,
+    TIME_FUNCTIONS,
+    entry,
 )
-from ._registry import DEGRADATIONS, INFLUENCES, POTENTIALS, SHAPES, TIME_FUNCTIONS, entry
 from ._schema import Spec, check_choice
 
 
@@ -88,14 +89,6 @@ class GridSpec(Spec):
         )
 
 
-PRECRACK_KINDS = {
-    "segment": ("start", "end"),
-    "rectangle": ("lower", "upper"),
-    "polygon": ("vertices",),
-    "disc": ("center", "normal", "radius"),
-}
-
-
 class PrecrackSpec(Spec):
     """A pre-crack (m); the bonds that cross it are removed at t = 0. In 2D a segment
     (start, end); in 3D a flat rectangle (lower, upper: corners equal in one coordinate),
@@ -115,19 +108,20 @@ class PrecrackSpec(Spec):
         self.build()
 
     def kind(self) -> str:
-        """Which crack the keys describe; refused in one line naming the odd key."""
+        """Which crack the keys describe (an entry of `PRECRACKS`); refused in one line
+        naming the odd key."""
         given = [
             k
-            for k in dict.fromkeys(sum(PRECRACK_KINDS.values(), ()))
+            for k in dict.fromkeys(sum(PRECRACK_KEYS.values(), ()))
             if getattr(self, k) is not None
         ]
-        best = max(PRECRACK_KINDS, key=lambda kind: len(set(given) & set(PRECRACK_KINDS[kind])))
-        keys = PRECRACK_KINDS[best]
+        best = max(PRECRACK_KEYS, key=lambda kind: len(set(given) & set(PRECRACK_KEYS[kind])))
+        keys = PRECRACK_KEYS[best]
         extra = [k for k in given if k not in keys]
         missing = [k for k in keys if k not in given]
         if not extra and not missing:
             return best
-        forms = "; ".join(f"{kind}: {', '.join(ks)}" for kind, ks in PRECRACK_KINDS.items())
+        forms = "; ".join(f"{kind}: {', '.join(ks)}" for kind, ks in PRECRACK_KEYS.items())
         if extra:
             with_ = ", ".join(k for k in given if k in keys) or "nothing"
             problem = f"precrack.{extra[0]} does not go with {with_} (a {best})"
@@ -136,24 +130,15 @@ class PrecrackSpec(Spec):
         raise SceneError(f"{problem}; give the keys of one kind of crack ({forms}).")
 
     def describe(self) -> str:
-        if self.kind() == "segment":
-            return f"from {list(self.start)} to {list(self.end)}"
-        keys = PRECRACK_KINDS[self.kind()]
-        return (
-            f"({self.kind()} "
-            + ", ".join(f"{k} {_plain_list(getattr(self, k))}" for k in keys)
-            + ")"
-        )
-
-    def build(self) -> AbstractCrack:
+        """The crack as a message names it: "from [..] to [..]", "(disc center [..], ...)"."""
         kind = self.kind()
         if kind == "segment":
-            return Segment(self.start, self.end)
-        if kind == "rectangle":
-            return PolygonCrack.rectangle(self.lower, self.upper)
-        if kind == "polygon":
-            return PolygonCrack(self.vertices)
-        return DiscCrack(self.center, self.normal, self.radius)
+            return f"from {list(self.start)} to {list(self.end)}"
+        keys = ", ".join(f"{k} {_plain_list(getattr(self, k))}" for k in PRECRACK_KEYS[kind])
+        return f"({kind} {keys})"
+
+    def build(self) -> AbstractCrack:
+        return PRECRACKS[self.kind()].build(self)
 
 
 class MaterialSpec(Spec):
