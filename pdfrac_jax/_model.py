@@ -107,9 +107,18 @@ def force_density(
             law, onset, in_body = contact
             mag = mag + coef[k] * law.slope(model.potential, r[k], onset[k], gamma[k], in_body[k])
         mags.append(mag)
-    if contact is not None:  # made once: fused into the gathers, each shifted read
-        mags = list(lax.optimization_barrier(jnp.stack(mags)))  # redid it (-8% a step)
+    if contact is not None or len(lattice.offsets) > FUSED_MAX_OFFSETS:
+        # Made once, as one array: fused into the gathers, each shifted read of each
+        # force component redid the bond's stretch and law (float32 step, 3x faster in
+        # 3D at m = 2 and in 2D at m = 4; -8% with contact).
+        mags = list(lax.optimization_barrier(jnp.stack(mags)))
     return bond_divergence(lattice, mags, tangent_once=model.degradation.tangent_once)
+
+
+#: The most half offsets whose force magnitudes stay fused into the force's gathers: the
+#: 2D stencils up to m = 3 (12 half offsets), where the fused step is as fast and its run
+#: files keep their bits. Above it (3D from m = 2, 2D from m = 3.5) they are made once.
+FUSED_MAX_OFFSETS = 12
 
 
 def contact_terms(model: Model, lattice: Lattice, extended: bool):

@@ -72,6 +72,7 @@ def test_slices_are_parsed_or_refused():
 def test_pdfrac_figures_of_a_3d_run(tmp_path):
     pytest.importorskip("matplotlib")
     scene = pf.load_scene("notched_block").to_dict()
+    scene["grid"]["horizon"] = 2 * scene["grid"]["spacing"]  # m = 2: quick to compile
     scene["time"]["end"] = 60e-6
     path = tmp_path / "block.toml"
     path.write_text(pf.Scene.from_dict(scene).to_toml())

@@ -238,6 +238,7 @@ SaveScreenshot({str(png)!r}, view)
 @pytest.mark.parametrize("reader", ["XDMFReader", "Xdmf3ReaderS"])
 def test_paraview_reads_a_3d_sidecar_with_its_axes_right(tmp_path, reader):
     scene = pf.load_scene("notched_block").to_dict()
+    scene["grid"]["horizon"] = 2 * scene["grid"]["spacing"]  # m = 2: quick to compile
     scene["time"]["end"] = 30e-6
     scene["output"]["every"] = 10e-6
     out = tmp_path / "block.h5"

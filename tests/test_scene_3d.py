@@ -107,6 +107,7 @@ def test_polygons_rectangles_and_their_halves_cut_the_same_bonds():
 
 def _scene_3d(**changes):
     d = pf.load_scene("notched_block").to_dict()
+    d["grid"]["horizon"] = 2 * d["grid"]["spacing"]  # m = 2: the unrolled step, quick to compile
     d["body"]["upper"] = [0.04, 0.02, 0.01]
     d["precrack"] = [{"lower": [0.0, 0.01, 0.0], "upper": [0.01, 0.01, 0.01]}]
     d["load"] = [

@@ -107,10 +107,11 @@ print("RESULT " + json.dumps(out))
 """
 
 
-# The default suite splits the float64 plate, the wide stencil and the 3D block at 2
-# devices (float32 at 2 is the command-line test below), the held plate at 4 and a sweep
-# at 2; the rest runs under `pytest -m slow`.
-QUICK = {"grid": [["float64", [2]]], "held": [4], "sweep": [2], "wide": [2], "block": [2]}
+# The default suite splits the float64 plate at 2 devices (float32 at 2 is the
+# command-line test below), the held plate at 4 and a sweep at 2; the wide stencil and
+# the 3D block (each a compile of the rows' scan, most of this child's time) and the rest
+# run under `pytest -m slow`.
+QUICK = {"grid": [["float64", [2]]], "held": [4], "sweep": [2], "wide": [], "block": []}
 FULL = {
     "grid": [["float64", [2, 4]], ["float32", [2, 4]]],
     "held": [2, 4],
@@ -178,17 +179,19 @@ def test_held_pushed_plate_split_along_x_is_bit_identical(request, n):
     assert r["reactions"] < 2e-6  # sums over the held nodes: the order of summation
 
 
-@pytest.mark.parametrize("n", [pytest.param(n, marks=_slow_unless(n == 2)) for n in (2, 4)])
-def test_wide_stencil_split_along_x_is_bit_identical(request, n):
+@pytest.mark.slow
+@pytest.mark.parametrize("n", [2, 4])
+def test_wide_stencil_split_along_x_is_bit_identical(full_result, n):
     """m = 5 (34 half offsets, the scan over rows): its halo of 3 p exchanged too."""
-    r = request.getfixturevalue("result" if n == 2 else "full_result")[f"wide {n}"]
+    r = full_result[f"wide {n}"]
     assert r["offsets"] == 34 and r["broken"] > 100 and all(r["same"].values()), r
 
 
-@pytest.mark.parametrize("n", [pytest.param(n, marks=_slow_unless(n == 2)) for n in (2, 4)])
-def test_3d_block_split_along_x_is_bit_identical(request, n):
+@pytest.mark.slow
+@pytest.mark.parametrize("n", [2, 4])
+def test_3d_block_split_along_x_is_bit_identical(full_result, n):
     """A fracturing 3D block (24 x 20 x 4 nodes, m = 3): slabs of 12 and 6 x-layers."""
-    r = request.getfixturevalue("result" if n == 2 else "full_result")[f"block {n}"]
+    r = full_result[f"block {n}"]
     assert r["broken"] > 100 and all(r["same"].values()), r
 
 

@@ -39,6 +39,7 @@ def reference(tmp_path_factory):
     return dict(scene=scene, cache=cache, reference=ref)
 
 
+@pytest.mark.slow  # the run file's kill test (tests/test_runfile.py) is the default one
 def test_kill_at_random_moments_then_resume_is_bit_identical(reference, tmp_path):
     rng = random.Random(int(os.environ.get("PDFRAC_KILL_SEED", "5")))
     kills = int(os.environ.get("PDFRAC_KILLS", "3"))

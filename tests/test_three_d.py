@@ -196,11 +196,16 @@ def test_griffith_energy_of_a_flat_crack_in_3d():
     assert 0.85 * GC < lattice_gc < 1.05 * GC
 
 
-def test_energy_balance_and_float32_drift_of_a_3d_run():
+@pytest.mark.parametrize(
+    "m", [2.0, pytest.param(3.0, marks=pytest.mark.slow)], ids=["m = 2", "m = 3, rows"]
+)
+def test_energy_balance_and_float32_drift_of_a_3d_run(m):
     """A notched block pulled apart by ramped body forces: the run's energy residual
     stays small in float64 and float32 while the crack grows, and K + E + D never exceeds
-    the external work (the energy bound)."""
+    the external work (the energy bound). m = 3 (the rows' scan, two compiles of ~15 s)
+    is slow."""
     scene = pf.load_scene("notched_block").to_dict()
+    scene["grid"]["horizon"] = m * scene["grid"]["spacing"]
     scene["body"]["upper"] = [0.06, 0.04, 0.008]
     scene["precrack"][0].update(lower=[0.0, 0.02, 0.0], upper=[0.02, 0.02, 0.008])
     scene["load"][0]["region"].update(lower=[0.0, 0.034, 0.0], upper=[0.06, 0.04, 0.008])

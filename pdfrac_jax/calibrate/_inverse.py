@@ -175,6 +175,12 @@ def _fit_step(theta, opt_state, optimizer, setup, misfit, adjoint):
     return optax.apply_updates(theta, updates), opt_state, value
 
 
+def _strongly_typed(tree):
+    """tree with its weakly typed arrays made strong: L-BFGS's init holds weak scalars that
+    its update returns strong, and `_fit_step` compiled twice (15 s each on the small plate)."""
+    return jax.tree.map(lambda x: jnp.asarray(x, x.dtype) if isinstance(x, jax.Array) else x, tree)
+
+
 def _stores_gradient(opt_state) -> bool:
     return optax.tree.get(opt_state, "grad", default=None) is not None
 
@@ -277,7 +283,7 @@ def run_inverse(
             out(f"  start {number}: {dict(start)}")
         theta = {k: jnp.log(jnp.asarray(v, dtype)) for k, v in start.items()}
         history = []
-        opt_state = optimizer.init(theta)
+        opt_state = _strongly_typed(optimizer.init(theta))
         theta, opt_state = _iterate(
             theta, opt_state, optimizer, setup, misfit, adjoint, probe, history, out, 0
         )
