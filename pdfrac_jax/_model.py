@@ -107,12 +107,19 @@ def force_density(
             law, onset, in_body = contact
             mag = mag + coef[k] * law.slope(model.potential, r[k], onset[k], gamma[k], in_body[k])
         mags.append(mag)
-    if contact is not None or len(lattice.offsets) > FUSED_MAX_OFFSETS:
-        # Made once, as one array: fused into the gathers, each shifted read of each
-        # force component redid the bond's stretch and law (float32 step, 3x faster in
-        # 3D at m = 2 and in 2D at m = 4; -8% with contact).
-        mags = list(lax.optimization_barrier(jnp.stack(mags)))
+    mags = gathered_magnitudes(lattice, mags, contact=contact is not None)
     return bond_divergence(lattice, mags, tangent_once=model.degradation.tangent_once)
+
+
+def gathered_magnitudes(lattice: Lattice, mags: list, *, contact: bool = False) -> list:
+    """The bond magnitudes as the force's gathers read them: above `FUSED_MAX_OFFSETS`
+    half offsets (or with contact) made once, as one array behind a barrier. Fused into
+    the gathers, each shifted read of each force component redid the bond's stretch and
+    law (float32 step 3x faster in 3D at m = 2 and in 2D at m = 4; -8% with contact).
+    Every pass that must give the step's force bit for bit reads them through this."""
+    if contact or len(lattice.offsets) > FUSED_MAX_OFFSETS:
+        return list(lax.optimization_barrier(jnp.stack(mags)))
+    return mags
 
 
 #: The most half offsets whose force magnitudes stay fused into the force's gathers: the

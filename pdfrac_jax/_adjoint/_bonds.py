@@ -19,7 +19,13 @@ import jax.numpy as jnp
 from jax import lax
 
 from .._bond_rows import stepped_force
-from .._model import bond_divergence, bond_r, force_coefficients, pair_energy_weight
+from .._model import (
+    bond_divergence,
+    bond_r,
+    force_coefficients,
+    gathered_magnitudes,
+    pair_energy_weight,
+)
 from .._rows import uses_rows
 
 
@@ -153,7 +159,7 @@ def reverse_bond_pass(
     if rows:
         force = stepped_force(sim, u, lattice.interior(intact_ext), history)
     else:
-        force = bond_divergence(lattice, mags)
+        force = bond_divergence(lattice, gathered_magnitudes(lattice, mags))
     # r's cotangents stored once per bond: read inline, XLA redid the whole per-bond
     # transpose for each component and each end of the bond (20 ms a step on the paper grid).
     stored = lax.optimization_barrier(jnp.stack(cot_r))
