@@ -1,8 +1,10 @@
 """Inverse calibration through the dynamics: a synthetic record made with the scene's own
 parameters is fitted from a start 30% off."""
 
+import logging
 import pathlib
 
+import jax
 import numpy as np
 import pytest
 
@@ -132,16 +134,21 @@ def test_a_record_at_half_the_time_step_is_fitted_at_the_same_times(tmp_path):
         loss_landscape(setup, record, {"load": [1.0]})
 
 
-def test_multi_start_keeps_the_start_with_the_lowest_loss(short_record):
+def test_multi_start_keeps_the_start_with_the_lowest_loss(short_record, caplog):
     setup, record = short_record
-    result = _gradient_fit(
-        setup,
-        record,
-        {"load": 1.6, "beta": 0.6},
-        starts=[{"load": 1.05, "beta": 1.0}, {"load": 0.5, "beta": 1.2}],
-        start_steps=1,
-        steps=2,
-    )
+    with caplog.at_level(logging.WARNING, logger="jax"), jax.log_compiles(True):
+        result = _gradient_fit(
+            setup,
+            record,
+            {"load": 1.6, "beta": 0.6},
+            starts=[{"load": 1.05, "beta": 1.0}, {"load": 0.5, "beta": 1.2}],
+            start_steps=1,
+            steps=2,
+        )
+    # One compile of the optimizer's step for every start and iteration (L-BFGS's
+    # weakly typed start state once compiled it a second time: 15 s here).
+    compiled = [r for r in caplog.records if "compilation of jit(_fit_step)" in r.getMessage()]
+    assert len(compiled) == 1
     losses = result["start_losses"]
     assert len(losses) == 3 and result["start_index"] == int(np.argmin(losses))
     assert len(result["loss"]) == 2  # the kept start's history
