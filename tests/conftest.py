@@ -28,8 +28,10 @@ def suite_cache_env():
 # dtype promotion so that an accidental float32/float64 mix fails loudly.
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_dtype_promotion", "strict")
-# The tests themselves share that cache too: many build the same programs (the small
-# scene's step, the static solver on one bar), and the two workers compile each once.
+# The tests use that cache too: within a process, tests that build the same programs
+# (the small scene's step, the static solver on one bar) compile them once. Each xdist
+# worker makes its own folder (one shared by both workers measured 6% slower on four
+# test files, two runs in alternation), so a program both workers need compiles twice.
 jax.config.update("jax_compilation_cache_dir", _SUITE_CACHE)
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 
