@@ -24,7 +24,7 @@ def main():
     for name in ("paper_straight", "paper_branching"):
         path = os.path.join(args.out, f"{name}.h5")
         t0 = time.perf_counter()
-        sol = pf.run_scene(pf.load_scene(name), path, version=pf.__version__)
+        sol = pf.run_scene(pf.load_scene(name), path)
         wall = time.perf_counter() - t0
         result = write_figures(path, os.path.join(args.out, f"{name}_figures"))
         e = read_run(path).energies

@@ -42,6 +42,7 @@ def test_external_work_of_a_constant_load_is_b_dot_displacement():
     assert float(st.external_work) == pytest.approx(expected, rel=1e-10)
 
 
+@pytest.mark.slow  # verification tier (17 s of the default run)
 def test_advance_folds_the_per_node_energy_sums_that_step_leaves_pending():
     lat = plate(16, 10)
     field = np.zeros((2,) + lat.shape)

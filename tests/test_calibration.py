@@ -95,6 +95,7 @@ def test_lattice_calibration_hits_the_targets(glass_fit):
     assert r.loss_history[-1] < r.loss_history[0] or r.steps == 1
 
 
+@pytest.mark.slow  # verification tier (29 s of the default run)
 def test_calibration_with_strength_and_unreachable_targets():
     r = _fit_glass(strength=35e6, isotropic=False)
     assert r.achieved["strength"] == pytest.approx(35e6, rel=2e-3)
@@ -173,6 +174,7 @@ def test_nondimensional_run_maps_onto_the_si_run():
     assert float(nd.lattice.spacing) == pytest.approx(0.002 / L)
 
 
+@pytest.mark.slow  # verification tier (26 s of the default run)
 def test_measured_wave_speeds_after_calibration(glass_fit):
     from pdfrac_jax.calibrate import measured_wave_speed
 

@@ -35,6 +35,7 @@ def _grip(setup, motion=0):
     return m.full_mask(setup.simulation.lattice.shape)
 
 
+@pytest.mark.slow  # verification tier (17 s of the default run)
 def test_velocity_condition_holds_its_dofs_then_releases():
     d = held(motion=[dict(held()["motion"][1], release=30e-6)])
     d.pop("traction")
@@ -134,7 +135,10 @@ def test_reaction_of_a_held_grip_is_minus_the_force_on_its_nodes():
     "model",
     [
         {"degradation": "instant_break"},
-        {"degradation": "max_strain", "onset_ratio": 1.0, "break_ratio": 3.0},
+        pytest.param(  # verification tier (16 s of the default run)
+            {"degradation": "max_strain", "onset_ratio": 1.0, "break_ratio": 3.0},
+            marks=pytest.mark.slow,
+        ),
         {"degradation": "time_integrated", "failure_integral": 2e-9},
     ],
     ids=["instant", "max_strain", "time_integrated"],
@@ -309,6 +313,7 @@ def test_gradients_with_respect_to_grip_displacement_and_impact_speed():
         assert grad[i] != 0 and abs(grad[i] / fd - 1) < 1e-5
 
 
+@pytest.mark.slow  # verification tier (20 s of the default run)
 def test_info_lists_the_conditions_and_what_they_cost():
     info = pf.describe(pf.Scene.from_dict(held("float32")), timing_steps=5)
     text = "\n".join(info["conditions"])

@@ -91,6 +91,7 @@ def test_contact_force_is_minus_the_gradient_of_its_energy():
     assert float(elastic_energy(model, lattice, jnp.zeros_like(u), intact, None)) == 0.0
 
 
+@pytest.mark.slow  # verification tier (18 s of the default run)
 def test_a_closed_crack_carries_compression_without_interpenetration():
     runs = {}
     for label, contact, crack in (
@@ -116,6 +117,7 @@ def test_a_closed_crack_carries_compression_without_interpenetration():
     assert free_held == 0.0 and free_closure > 8 * closure  # without contact: nothing held
 
 
+@pytest.mark.slow  # verification tier (16 s of the default run)
 def test_halves_thrown_together_at_ten_metres_a_second_rebound():
     for contact in (False, True):
         setup = _thrown(contact).build()

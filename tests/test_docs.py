@@ -148,6 +148,19 @@ def _run(page, code, language, folder, cache_env):
     assert result.returncode == 0, f"{page}:\n{code}\n{result.stderr[-3000:]}"
 
 
+# Pages whose blocks (the default ones too) run under `pytest -m slow` only: each compiles
+# programs of its own for 15-60 s (seconds of the default run of 2026-12-22); the
+# default suite runs the other pages, the command line's among them.
+SLOW_PAGES = {
+    "three-d.md": 60,
+    "differentiating.md": 44,
+    "sweeps.md": 43,
+    "contact.md": 38,
+    "figures.md": 18,
+    "performance.md": 16,
+}
+
+
 def _page_params(kind: str):
     pages = {}
     for page, i, language, code in BLOCKS:
@@ -156,7 +169,15 @@ def _page_params(kind: str):
     return sorted(pages.items())
 
 
-@pytest.mark.parametrize("page, blocks", _page_params(""), ids=lambda p: str(p)[:40])
+def _default_pages():
+    slow = pytest.mark.slow
+    return [
+        pytest.param(page, blocks, marks=slow) if page in SLOW_PAGES else (page, blocks)
+        for page, blocks in _page_params("")
+    ]
+
+
+@pytest.mark.parametrize("page, blocks", _default_pages(), ids=lambda p: str(p)[:40])
 def test_the_code_blocks_of_a_page_run(page, blocks, tmp_path, suite_cache_env):
     python = "\n\n".join(code for _, language, code in blocks if language == "python")
     for _, language, code in blocks:
@@ -176,6 +197,7 @@ def test_the_long_code_blocks_of_a_page_run(page, blocks, tmp_path, suite_cache_
 def test_every_block_is_run_somewhere():
     kinds = {_kind(code) for _, _, _, code in BLOCKS}
     assert kinds <= {"", "slow", "ci"}
+    assert set(SLOW_PAGES) <= {page for page, _, _, _ in BLOCKS}  # no stale page name
     languages = {language for _, _, language, _ in BLOCKS}
     assert languages <= {"python", "bash", "toml"}, languages
     ci = [code for _, _, _, code in BLOCKS if _kind(code) == "ci"]

@@ -25,7 +25,13 @@ def _continuum_density(F, mu, lam):
 
 
 @pytest.mark.parametrize(
-    "influence", [pf.LinearInfluence(), pf.ConstantInfluence(), pf.PolynomialInfluence(2.0)]
+    "influence",
+    [
+        # verification tier (20 s of the default run): the other two influences stay
+        pytest.param(pf.LinearInfluence(), marks=pytest.mark.slow),
+        pf.ConstantInfluence(),
+        pf.PolynomialInfluence(2.0),
+    ],
 )
 def test_small_strain_density_converges_to_standard_lame_form(influence):
     """W -> mu |F|^2 + lambda/2 (tr F)^2 with mu = lambda (standard convention), O(h/eps)."""

@@ -37,6 +37,7 @@ def test_parameter_study_example():
     assert all(d > 0 for d in damage) and damage[0] != damage[1]
 
 
+@pytest.mark.slow  # verification tier (22 s of the default run)
 def test_gradient_example_matches_finite_differences():
     out = _run("gradient.py", "--steps", "40")
     match = re.search(r"autodiff ([0-9.e+-]+), central differences ([0-9.e+-]+)", out)
@@ -44,6 +45,7 @@ def test_gradient_example_matches_finite_differences():
     assert grad > 0 and abs(grad / fd - 1) < 1e-6
 
 
+@pytest.mark.slow  # verification tier (18 s of the default run)
 def test_branching_threshold_example_runs_its_sweeps(tmp_path):
     # 50 us of the paper plate: no crack grows yet, so nothing branches and nothing is refined.
     out = _run(
@@ -64,6 +66,7 @@ def test_branching_threshold_example_runs_its_sweeps(tmp_path):
     assert (tmp_path / "branching_threshold_round0.csv").exists()
 
 
+@pytest.mark.slow  # verification tier (44 s of the default run)
 def test_tension_test_example_finds_the_lattice_modulus(tmp_path):
     out = _run("tension_test.py", "--transits", "8", "--out", str(tmp_path))
     error = float(re.search(r"error ([+-][0-9.]+)%", out).group(1))
@@ -77,6 +80,7 @@ def test_tension_test_example_finds_the_lattice_modulus(tmp_path):
     assert (tmp_path / "tension_test.png").exists()
 
 
+@pytest.mark.slow  # verification tier (16 s of the default run)
 def test_kalthoff_winkler_example_grows_cracks_at_a_steep_outward_angle(tmp_path):
     out = _run("kalthoff_winkler.py", "--spacing", "1e-3", "--out", str(tmp_path))
     angles = [float(a) for a in re.findall(r"crack at ([0-9.+-]+) deg", out)]
@@ -105,6 +109,7 @@ def test_glass_impact_example_keeps_its_energy_balance(tmp_path):
     assert float(re.search(r"D / K\(0\) = ([0-9.]+)", out).group(1)) > 0.05  # it breaks
 
 
+@pytest.mark.slow  # verification tier (66 s of the default run)
 def test_penny_crack_example_opens_as_sneddon_says(tmp_path):
     out = _run("penny_crack.py", "--out", str(tmp_path))
     scale = float(re.search(r"profile scale: .* \(([+-][0-9.]+)%\)", out).group(1))

@@ -30,6 +30,7 @@ def _plate_run(fraction, dtype, steps, amplitude=1e-7, n=24, tolerance=0.05):
     return pf.solve(setup, energy_tolerance=tolerance, check_every=1000)
 
 
+@pytest.mark.slow  # verification tier (42 s of the default run)
 @pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
 def test_099_of_the_limit_stays_bounded_for_1e5_steps(dtype):
     sol = _plate_run(0.99, dtype, 100_000)
@@ -53,6 +54,7 @@ def test_101_of_the_limit_is_stopped_with_the_step(dtype):
     assert np.max(np.abs(e["residual"])) > 10 * (e["kinetic"][0] + e["elastic"][0])
 
 
+@pytest.mark.slow  # verification tier (27 s of the default run)
 def test_energy_drift_of_a_free_elastic_run_over_1e5_steps():
     drift = {}
     for dtype in (jnp.float32, jnp.float64):
@@ -99,6 +101,7 @@ def _loaded_plate(force, *, kind="strips", dtype=jnp.float64, steps=600):
     return sim, pf.solve(setup)
 
 
+@pytest.mark.slow  # verification tier (17 s of the default run)
 def test_fragmentation_stays_finite_and_under_the_energy_bound():
     # 5e9 N/m^3 in a random direction at every node (~17x the seed's load on its strips).
     sim, sol = _loaded_plate(5e9, kind="random")

@@ -69,6 +69,7 @@ def test_slices_are_parsed_or_refused():
         parse_slice("w=1")
 
 
+@pytest.mark.slow  # verification tier (35 s of the default run)
 def test_pdfrac_figures_of_a_3d_run(tmp_path):
     pytest.importorskip("matplotlib")
     scene = pf.load_scene("notched_block").to_dict()

@@ -3,6 +3,7 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 from helpers import glass_model, plate, random_field, simulation
 
 import pdfrac_jax as pf
@@ -98,6 +99,7 @@ def test_force_symmetry_under_reflection():
     )
 
 
+@pytest.mark.slow  # verification tier (24 s of the default run)
 def test_three_dimensional_lattice_invariants():
     body = pf.Rectangle((0, 0, 0), (0.02, 0.016, 0.012))
     lat = pf.build_lattice(body, 2e-3, 5e-3, dtype=jnp.float64)

@@ -134,6 +134,7 @@ def test_a_record_at_half_the_time_step_is_fitted_at_the_same_times(tmp_path):
         loss_landscape(setup, record, {"load": [1.0]})
 
 
+@pytest.mark.slow  # verification tier (54 s of the default run)
 def test_multi_start_keeps_the_start_with_the_lowest_loss(short_record, caplog):
     setup, record = short_record
     with caplog.at_level(logging.WARNING, logger="jax"), jax.log_compiles(True):

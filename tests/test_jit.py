@@ -21,7 +21,11 @@ def _broken_state(dtype):
     return sim, state
 
 
-@pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
+@pytest.mark.parametrize(
+    # float32: verification tier (18 s of the default run)
+    "dtype",
+    [pytest.param(jnp.float32, marks=pytest.mark.slow), jnp.float64],
+)
 def test_light_frame_program_equals_the_default_one(dtype):
     if jax.default_backend() != "cpu":
         pytest.skip("light compile options are set for the CPU only")

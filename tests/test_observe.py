@@ -40,6 +40,7 @@ def test_observe_agrees_with_solve():
     np.testing.assert_allclose(out["D"], sol.fields["damage"].sum(axis=(1, 2)) * h2, rtol=1e-12)
 
 
+@pytest.mark.slow  # verification tier (41 s of the default run)
 @pytest.mark.parametrize(
     "model, rel_step, tolerance",
     [
@@ -75,6 +76,7 @@ def test_gradient_through_smooth_degradation_matches_central_differences(
     assert abs(float(grad) / float(fd) - 1) < tolerance, (float(grad), float(fd))
 
 
+@pytest.mark.slow  # verification tier (31 s of the default run)
 def test_instant_breaking_gradient_sees_no_breaking_event():
     """The documented limit: autodiff through instant breaking differs from central
     differences once bonds break in the run, and agrees while none does."""

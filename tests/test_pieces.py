@@ -7,6 +7,7 @@ import warnings
 
 import jax
 import numpy as np
+import pytest
 
 import pdfrac_jax as pf
 from pdfrac_jax.scene import load_scene
@@ -70,6 +71,7 @@ def test_describe_lists_the_pieces_of_a_run():
     assert "frame: energies" not in off and "energy check" in off
 
 
+@pytest.mark.slow  # verification tier (19 s of the default run)
 def test_info_prints_the_pieces(tmp_path):
     out = subprocess.run(
         [sys.executable, "-m", "pdfrac_jax", "info", "small"],

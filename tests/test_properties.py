@@ -51,6 +51,7 @@ def _sim(run, loads_scale=0.0):
     return sim, pf.initial_state(sim, jnp.asarray(u0), jnp.asarray(v0))
 
 
+@pytest.mark.slow  # verification tier (21 s of the default run)
 @SETTINGS
 @given(runs())
 def test_momentum_is_conserved_without_loads(run):
@@ -65,6 +66,7 @@ def test_momentum_is_conserved_without_loads(run):
     assert np.all(np.abs(p1 - p0) <= 1e-12 * scale)
 
 
+@pytest.mark.slow  # verification tier (19 s of the default run)
 @SETTINGS
 @given(runs(), st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(1e-7, 1e-5))
 def test_rigid_motions_give_no_force(run, cx, cy, theta):
@@ -85,6 +87,7 @@ def test_rigid_motions_give_no_force(run, cx, cy, theta):
     assert f_rot <= 1e-9 * f_stretch
 
 
+@pytest.mark.slow  # verification tier (36 s of the default run)
 @SETTINGS
 @given(runs())
 def test_damage_is_irreversible(run):
@@ -100,6 +103,7 @@ def test_damage_is_irreversible(run):
         previous = state
 
 
+@pytest.mark.slow  # verification tier (35 s of the default run)
 @SETTINGS
 @given(runs(), st.floats(1e8, 3e10))
 def test_the_energy_bound_holds_under_random_loads(run, load):

@@ -29,6 +29,7 @@ def _scene(**time):
     return pf.Scene.from_dict(d)
 
 
+@pytest.mark.slow  # verification tier (66 s of the default run)
 def test_a_quasi_static_scene_writes_its_curve_resumes_and_is_drawn(tmp_path):
     setup = _scene().build()
     assert setup.load_times == tuple(np.linspace(0.0, 1.0, 11))
@@ -132,6 +133,7 @@ def test_load_steps_belong_to_a_quasi_static_scene_and_solve_and_sweeps_refuse_o
         pf.Sweep.from_scene(_scene(), {"material.fracture_energy": [100.0, 135.0]})
 
 
+@pytest.mark.slow  # verification tier (23 s of the default run)
 def test_info_gives_a_quasi_static_scene_its_load_times_and_cost():
     info = pf.describe(_scene(), timing_steps=1)
     assert info["load_times"] == tuple(np.linspace(0.0, 1.0, 11))

@@ -46,6 +46,7 @@ def _energies_and_damage(setup, n_steps, options, every=20):
     return loss
 
 
+@pytest.mark.slow  # verification tier (62 s of the default run)
 @pytest.mark.parametrize(
     "model",
     [None, pytest.param(TIME_INTEGRATED, marks=pytest.mark.slow)],
@@ -131,6 +132,7 @@ def test_reversible_gradient_with_a_wide_stencil_meets_autodiff():
     np.testing.assert_allclose(reversible, jax.grad(loss)(theta), rtol=5e-8)  # 2.0e-8
 
 
+@pytest.mark.slow  # verification tier (39 s of the default run)
 def test_a_compiled_float32_gradient_of_a_fitted_load_meets_the_forward_states():
     # Under jit (64-bit JAX on, as here) XLA fused the fitted field (field x factor) into
     # the forward and backward loops differently, and the rebuilt states missed the

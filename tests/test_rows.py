@@ -40,6 +40,7 @@ def _degraded(model, lat, seed):
     return u, intact, history
 
 
+@pytest.mark.slow  # verification tier (68 s of the default run)
 @pytest.mark.parametrize("name", LATTICES)
 def test_rows_energy_fields_and_force_match_the_offset_lists(name):
     lat = LATTICES[name]()
@@ -99,6 +100,7 @@ def test_rows_energy_fields_and_force_match_the_offset_lists(name):
     assert float(process) == pytest.approx(process_lists, rel=1e-12) and process_lists > 0
 
 
+@pytest.mark.slow  # verification tier (20 s of the default run)
 @pytest.mark.parametrize("name", LATTICES)
 def test_rows_step_force_with_contact_and_no_fail(name):
     """The step's bond pass: its force (a' rho from a state at rest) against the lists'

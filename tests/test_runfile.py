@@ -106,7 +106,14 @@ def test_kill_at_random_moments_then_resume_is_bit_identical(long_run, tmp_path)
     assert not [p for p in os.listdir(tmp_path) if p.endswith(".partial")]
 
 
-@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize(
+    "signum, code",
+    [
+        (signal.SIGINT, 130),
+        # verification tier (21 s of the default run): SIGTERM takes the same path
+        pytest.param(signal.SIGTERM, 143, marks=pytest.mark.slow),
+    ],
+)
 def test_signal_stops_at_a_chunk_with_one_line_then_resume_matches(
     long_run, tmp_path, signum, code
 ):

@@ -146,6 +146,7 @@ def test_cli_run_and_info(tmp_path, capsys):
     assert "Did you mean 'density'" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # verification tier (23 s of the default run)
 def test_cli_run_fills_the_compile_cache_and_reuses_it(tmp_path):
     import subprocess
     import sys

@@ -193,6 +193,7 @@ def test_3d_run_file_layout_units_and_xdmf(tmp_path):
     assert dims["u"] == "5 10 20 3" and dims["damage"] == "5 10 20"
 
 
+@pytest.mark.slow  # verification tier (20 s of the default run)
 def test_pdfrac_scene_and_info_show_the_builtin_3d_scene():
     listing = subprocess.run(
         [sys.executable, "-m", "pdfrac_jax", "scene"], capture_output=True, text=True, check=True

@@ -107,11 +107,10 @@ print("RESULT " + json.dumps(out))
 """
 
 
-# The default suite splits the float64 plate at 2 devices (float32 at 2 is the
-# command-line test below), the held plate at 4 and a sweep at 2; the wide stencil and
-# the 3D block (each a compile of the rows' scan, most of this child's time) and the rest
-# run under `pytest -m slow`.
-QUICK = {"grid": [["float64", [2]]], "held": [4], "sweep": [2], "wide": [], "block": []}
+# Every split below runs under `pytest -m slow` (one child compiles each grid's programs
+# for one device and for the split: ~90 s even for one float64 case at 2 devices); the
+# default suite splits the small scene over 2 devices from the command line (the last
+# test).
 FULL = {
     "grid": [["float64", [2, 4]], ["float32", [2, 4]]],
     "held": [2, 4],
@@ -137,30 +136,15 @@ def _run_child(plan):
 
 
 @pytest.fixture(scope="module")
-def result():
-    return _run_child(QUICK)
-
-
-@pytest.fixture(scope="module")
 def full_result():
     return _run_child(FULL)
 
 
-def _slow_unless(quick):
-    return () if quick else (pytest.mark.slow,)
-
-
-@pytest.mark.parametrize(
-    "precision, n",
-    [
-        pytest.param(p, n, marks=_slow_unless(p == "float64" and n == 2))
-        for p in ("float64", "float32")
-        for n in (2, 4)
-    ],
-)
-def test_grid_split_along_x_is_bit_identical(request, precision, n):
-    quick = precision == "float64" and n == 2
-    result = request.getfixturevalue("result" if quick else "full_result")
+@pytest.mark.slow  # verification tier (the quick child of these four: 91 s of the default run)
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+@pytest.mark.parametrize("n", [2, 4])
+def test_grid_split_along_x_is_bit_identical(full_result, precision, n):
+    result = full_result
     assert result["devices"] == 4
     r = result[f"grid {precision} {n}"]
     assert r["broken"] > 100  # the run fractures: the bond state crosses the slabs too
@@ -172,9 +156,10 @@ def test_grid_split_along_x_is_bit_identical(request, precision, n):
     assert r["derived_rel"] < (1e-12 if precision == "float64" else 1e-6)
 
 
-@pytest.mark.parametrize("n", [pytest.param(n, marks=_slow_unless(n == 4)) for n in (2, 4)])
-def test_held_pushed_plate_split_along_x_is_bit_identical(request, n):
-    r = request.getfixturevalue("result" if n == 4 else "full_result")[f"held {n}"]
+@pytest.mark.slow  # verification tier
+@pytest.mark.parametrize("n", [2, 4])
+def test_held_pushed_plate_split_along_x_is_bit_identical(full_result, n):
+    r = full_result[f"held {n}"]
     assert r["broken"] > 0 and all(r["same"].values()), r
     assert r["reactions"] < 2e-6  # sums over the held nodes: the order of summation
 
@@ -195,13 +180,15 @@ def test_3d_block_split_along_x_is_bit_identical(full_result, n):
     assert r["broken"] > 100 and all(r["same"].values()), r
 
 
-def test_a_grid_that_does_not_split_evenly_is_refused(result):
-    assert "do not split into 3 equal slabs" in result["split 3"]
+@pytest.mark.slow  # verification tier
+def test_a_grid_that_does_not_split_evenly_is_refused(full_result):
+    assert "do not split into 3 equal slabs" in full_result["split 3"]
 
 
-@pytest.mark.parametrize("n", [pytest.param(n, marks=_slow_unless(n == 2)) for n in (2, 4)])
-def test_sweep_members_split_over_devices(request, n):
-    r = request.getfixturevalue("result" if n == 2 else "full_result")[f"sweep {n}"]
+@pytest.mark.slow  # verification tier
+@pytest.mark.parametrize("n", [2, 4])
+def test_sweep_members_split_over_devices(full_result, n):
+    r = full_result[f"sweep {n}"]
     assert r["u"] and r["status"] == ["completed"] * 3
     assert r["energy"] < 1e-5
     # Batches are a multiple of the device count (a short batch is padded).

@@ -61,6 +61,7 @@ def test_command_line_preset(tmp_path):
     assert len(run.x) == 50 and pf.Scene.from_toml(run.scene_toml).grid.spacing == 0.004
 
 
+@pytest.mark.slow  # verification tier (18 s of the default run)
 def test_wave_errors_depend_on_m_only_and_shrink_with_it():
     errors = {}  # the suite runs with 64-bit JAX (conftest)
     for h, m in ((4e-3, 3), (2e-3, 3), (3e-3, 2), (1.5e-3, 4)):

@@ -93,6 +93,7 @@ def test_a_member_that_blows_up_is_flagged_and_the_others_run():
     assert np.isnan(sol.summary["crack_length"][1])
 
 
+@pytest.mark.slow  # verification tier (20 s of the default run)
 def test_batches_of_one_give_the_same_members():
     sweep = pf.Sweep.from_scene(
         load_scene("small"), {"material.fracture_energy": [100.0, 135.0, 170.0]}
@@ -162,6 +163,7 @@ def _pdfrac(*args, cwd):
     )
 
 
+@pytest.mark.slow  # verification tier (36 s of the default run)
 def test_command_line_sweep_and_info(tmp_path):
     vary = ["--vary", "load.0.force.1=0.5e9:0.6e9:2", "--vary", "load.1.force.1=-0.5e9,-0.6e9"]
     out = _pdfrac("sweep", "small", *vary, "--zip", "-o", "s.h5", "-q", cwd=tmp_path)

@@ -81,6 +81,7 @@ def test_kill_at_random_moments_then_resume_is_bit_identical(reference, tmp_path
         assert bool(f.attrs["completed"]) and f.attrs["status"] == "completed"
 
 
+@pytest.mark.slow  # verification tier (89 s of the default run)
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_stops_at_a_chunk_with_one_line_then_resume_matches(
     reference, tmp_path, signum, code

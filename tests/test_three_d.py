@@ -90,6 +90,7 @@ def test_force_is_minus_gradient_and_sums_to_zero_in_3d():
         assert float(jnp.sum(W) * lat.node_volume()) == pytest.approx(float(E), rel=1e-12)
 
 
+@pytest.mark.slow  # verification tier (22 s of the default run)
 def test_energy_rate_and_momentum_of_the_3d_stepper():
     lat = _holed_block()
     model = glass_3d()
@@ -110,6 +111,7 @@ def test_energy_rate_and_momentum_of_the_3d_stepper():
     assert int(jnp.sum(~st.intact & lat.intact0)) > 0  # the noise broke bonds meanwhile
 
 
+@pytest.mark.slow  # verification tier (25 s of the default run)
 def test_verlet_limit_from_the_3d_symbol_bounds_the_jacobian_eigenvalues():
     model = glass_3d(degradation=pf.NoDegradation())
     lat = pf.build_lattice(
@@ -166,6 +168,7 @@ def test_long_wave_speeds_in_3d_match_the_lattice_and_approach_the_continuum():
     assert anisotropy[3] > 0.01 and anisotropy[5] < 0.003
 
 
+@pytest.mark.slow  # verification tier (16 s of the default run)
 def test_griffith_energy_of_a_flat_crack_in_3d():
     """Separating a block along a plane costs the lattice's Gc per unit area: the energy
     of a jump much larger than the critical opening, on blocks of two widths (their free
@@ -196,6 +199,7 @@ def test_griffith_energy_of_a_flat_crack_in_3d():
     assert 0.85 * GC < lattice_gc < 1.05 * GC
 
 
+@pytest.mark.slow  # verification tier (25 s of the default run)
 @pytest.mark.parametrize(
     "m", [2.0, pytest.param(3.0, marks=pytest.mark.slow)], ids=["m = 2", "m = 3, rows"]
 )
@@ -240,6 +244,7 @@ def test_energy_balance_and_float32_drift_of_a_3d_run(m):
     )
 
 
+@pytest.mark.slow  # verification tier (16 s of the default run)
 def test_the_3d_calibration_hits_its_targets_on_the_cubic_lattice():
     """calibration/glass_3d_fit.toml (`pdfrac calibrate calibration/glass_3d.toml`): on
     the 3D lattice, the S and P waves along x (from the dispersion relation, not the

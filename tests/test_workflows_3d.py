@@ -29,6 +29,7 @@ def _block(horizon_ratio=3.0, end=40e-6, **changes):
     return pf.Scene.from_dict(d)
 
 
+@pytest.mark.slow  # verification tier (18 s of the default run)
 def test_a_killed_3d_run_resumes_bit_for_bit(tmp_path):
     setup = _block(horizon_ratio=2.0).build()  # m = 2: quick to compile, three times
     whole = tmp_path / "whole.h5"
@@ -41,6 +42,7 @@ def test_a_killed_3d_run_resumes_bit_for_bit(tmp_path):
     assert_same_datasets(whole, part)
 
 
+@pytest.mark.slow  # verification tier (18 s of the default run)
 @pytest.mark.parametrize(
     "horizon_ratio",
     [2.0, pytest.param(3.0, marks=pytest.mark.slow)],  # m = 3: the rows' vmap, ~95 s
@@ -83,6 +85,7 @@ def _load_gradient(setup, points):
     return float(jax.grad(observed)(1.0)), float(central)
 
 
+@pytest.mark.slow  # verification tier (41 s of the default run)
 def test_gradient_through_a_3d_run_matches_central_differences():
     """Over 40 steps of a fracturing 3D block (m = 2: the unrolled step; the rows'
     gradient is the 2D tests' and `pytest -m slow`'s)."""
@@ -99,6 +102,7 @@ def test_gradient_through_a_3d_run_on_rows_matches_central_differences():
     assert grad == pytest.approx(central, rel=1e-7)
 
 
+@pytest.mark.slow  # verification tier (22 s of the default run)
 def test_the_presets_scale_a_3d_grid():
     default = _block().build()
     for preset, factor in (("fast", 2.0), ("accurate", 0.5)):
