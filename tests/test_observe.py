@@ -48,12 +48,7 @@ def test_observe_agrees_with_solve():
         # The largest r over the steps switches steps as the load changes: D(scale) has
         # kinks, and central differences cross them (3.5% off at a step of 1e-3, 0.3% at
         # 1e-4, 3.4e-6 at 1e-5, 3.4e-8 at 1e-6): the autodiff slope is the exact one.
-        pytest.param(
-            {"degradation": "max_strain", "onset_ratio": 1.0, "break_ratio": 3.0},
-            1e-6,
-            1e-6,
-            marks=pytest.mark.slow,  # 40 s; the smooth law's case stays in the default suite
-        ),
+        ({"degradation": "max_strain", "onset_ratio": 1.0, "break_ratio": 3.0}, 1e-6, 1e-6),
     ],
     ids=["time_integrated", "max_strain_ramp"],
 )

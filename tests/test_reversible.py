@@ -49,7 +49,7 @@ def _energies_and_damage(setup, n_steps, options, every=20):
 @pytest.mark.slow  # verification tier (62 s of the default run)
 @pytest.mark.parametrize(
     "model",
-    [None, pytest.param(TIME_INTEGRATED, marks=pytest.mark.slow)],
+    [None, TIME_INTEGRATED],
     ids=["instant", "time_integrated"],
 )
 def test_reversible_gradient_agrees_with_autodiff(model):

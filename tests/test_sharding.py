@@ -144,9 +144,8 @@ def full_result():
 @pytest.mark.parametrize("precision", ["float64", "float32"])
 @pytest.mark.parametrize("n", [2, 4])
 def test_grid_split_along_x_is_bit_identical(full_result, precision, n):
-    result = full_result
-    assert result["devices"] == 4
-    r = result[f"grid {precision} {n}"]
+    assert full_result["devices"] == 4
+    r = full_result[f"grid {precision} {n}"]
     assert r["broken"] > 100  # the run fractures: the bond state crosses the slabs too
     assert all(r["same"].values()), r["same"]
     # Energies (relative to the largest) and derived fields are sums over nodes and

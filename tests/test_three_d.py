@@ -200,9 +200,7 @@ def test_griffith_energy_of_a_flat_crack_in_3d():
 
 
 @pytest.mark.slow  # verification tier (25 s of the default run)
-@pytest.mark.parametrize(
-    "m", [2.0, pytest.param(3.0, marks=pytest.mark.slow)], ids=["m = 2", "m = 3, rows"]
-)
+@pytest.mark.parametrize("m", [2.0, 3.0], ids=["m = 2", "m = 3, rows"])
 def test_energy_balance_and_float32_drift_of_a_3d_run(m):
     """A notched block pulled apart by ramped body forces: the run's energy residual
     stays small in float64 and float32 while the crack grows, and K + E + D never exceeds

@@ -45,7 +45,7 @@ def test_a_killed_3d_run_resumes_bit_for_bit(tmp_path):
 @pytest.mark.slow  # verification tier (18 s of the default run)
 @pytest.mark.parametrize(
     "horizon_ratio",
-    [2.0, pytest.param(3.0, marks=pytest.mark.slow)],  # m = 3: the rows' vmap, ~95 s
+    [2.0, 3.0],  # m = 2: the unrolled step; m = 3: the rows' vmap (~95 s)
     ids=["m = 2", "m = 3"],
 )
 def test_a_3d_sweep_is_its_members_and_reads_out_the_crack_area(tmp_path, horizon_ratio):
