@@ -69,6 +69,9 @@ class Lattice(eqx.Module):
     # neighbouring slabs (lax.ppermute over the mesh axis `shard_axis`) instead of zeros.
     shard_axis: str | None = eqx.field(static=True, default=None, kw_only=True)
     shard_count: int = eqx.field(static=True, default=1, kw_only=True)
+    # Make the force's bond magnitudes once per bond at any stencil (`gathered_magnitudes`):
+    # the reversible adjoint's passes (the default keeps them fused up to 12 half offsets).
+    magnitudes_once: bool = eqx.field(static=True, default=False, kw_only=True)
 
     @property
     def dim(self) -> int:

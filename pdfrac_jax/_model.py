@@ -113,11 +113,13 @@ def force_density(
 
 def gathered_magnitudes(lattice: Lattice, mags: list, *, contact: bool = False) -> list:
     """The bond magnitudes as the force's gathers read them: above `FUSED_MAX_OFFSETS`
-    half offsets (or with contact) made once, as one array behind a barrier. Fused into
-    the gathers, each shifted read of each force component redid the bond's stretch and
-    law (float32 step 3x faster in 3D at m = 2 and in 2D at m = 4; -8% with contact).
-    Every pass that must give the step's force bit for bit reads them through this."""
-    if contact or len(lattice.offsets) > FUSED_MAX_OFFSETS:
+    half offsets, with contact or where the lattice says (`magnitudes_once`), made once,
+    as one array behind a barrier. Fused into the gathers, each shifted read of each
+    force component redid the bond's stretch and law (float32 step 3x faster in 3D at
+    m = 2 and in 2D at m = 4; -8% with contact; the reversible adjoint's forward run on
+    the small plate 1.47x faster at m = 3). Every pass that must give the step's force bit
+    for bit reads them through this."""
+    if contact or lattice.magnitudes_once or len(lattice.offsets) > FUSED_MAX_OFFSETS:
         return list(lax.optimization_barrier(jnp.stack(mags)))
     return mags
 

@@ -3,7 +3,10 @@ gradients agree with the checkpointed autodiff path and with central differences
 loads, potential parameters, grips and initial velocities, in memory that does not grow
 with the number of steps."""
 
+import os
 import pathlib
+import subprocess
+import sys
 
 import equinox as eqx
 import jax
@@ -254,3 +257,62 @@ def test_reversible_refusals():
         )
     with pytest.raises(TypeError, match="ReversibleAdjoint"):
         pf.observe(held, {"K": pf.Energy("kinetic")}, every=10, n_steps=20, adjoint="reversible")
+
+
+_WITHOUT_X64 = """
+import jax, jax.numpy as jnp
+import pdfrac_jax as pf
+from pdfrac_jax.calibrate import with_factors
+
+assert not jax.config.jax_enable_x64
+data = pf.load_scene("small").to_dict()
+data["precision"] = "float32"
+setup = pf.Scene.from_dict(data).build()
+observables = {"K": pf.Energy("kinetic"), "D": pf.DamageIntegral()}
+# a tolerance below any rounding: the gradient raises unless the start state is met exactly
+exact = pf.ReversibleAdjoint(tolerance=1e-30)
+
+def loss(scale):
+    run = with_factors(setup, {"load": scale})
+    out = pf.observe(run, observables, every=10, n_steps=1000, adjoint=exact)
+    return jnp.sum(out["K"]) + jnp.sum(out["D"]), out["D"]
+
+(value, damage), slope = jax.value_and_grad(loss, has_aux=True)(jnp.float32(1.0))
+print(float(damage[0]), float(damage[-1]), float(slope))
+"""
+
+
+def test_reversal_is_exact_without_64_bit_jax():
+    # The fixed-point words are int64 even where JAX runs without 64-bit types (made and
+    # summed under jax.enable_x64); the suite runs with them, so a child runs without.
+    env = {k: v for k, v in os.environ.items() if k != "JAX_ENABLE_X64"}
+    done = subprocess.run(
+        [sys.executable, "-c", _WITHOUT_X64], env=env, capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    damage_start, damage_end, slope = map(float, done.stdout.split())
+    assert damage_end > damage_start  # bonds broke on the way
+    assert slope > 0
+
+
+def test_a_displacement_past_the_fixed_point_range_raises():
+    # 2^12 grid spacings of rigid translation (no force): the range is 2^11.
+    setup = _setup()
+    h = setup.simulation.lattice.spacing
+    far = eqx.tree_at(lambda s: s.state.u, setup, jnp.full_like(setup.state.u, 4096 * h))
+    observables = {"K": pf.Energy("kinetic")}
+    near = eqx.tree_at(lambda s: s.state.u, setup, jnp.full_like(setup.state.u, 1024 * h))
+    out = pf.observe(near, observables, every=5, n_steps=10, adjoint=pf.ReversibleAdjoint())
+    assert np.all(np.isfinite(out["K"]))
+    with pytest.raises(Exception, match="fixed-point range"):
+        pf.observe(far, observables, every=5, n_steps=10, adjoint=pf.ReversibleAdjoint())
+
+
+def test_a_non_finite_force_reaches_the_observables_as_in_a_float_run():
+    # The kick of a NaN force rounds to 0 in fixed point; the state carries the NaN on.
+    setup = _setup()
+    observables = {"K": pf.Energy("kinetic")}
+    broken = with_factors(setup, {"load": jnp.asarray(jnp.nan)})
+    plain = pf.observe(broken, observables, every=5, n_steps=10)
+    fixed = pf.observe(broken, observables, every=5, n_steps=10, adjoint=pf.ReversibleAdjoint())
+    assert np.all(np.isnan(plain["K"][1:])) and np.all(np.isnan(fixed["K"][1:]))

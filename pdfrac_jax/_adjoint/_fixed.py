@@ -1,9 +1,9 @@
 """Velocity Verlet in fixed point: the reversible adjoint's forward run, undone bit for bit.
 
-u = U q and v = V q / dt with 61-bit integers U and V (pairs of int32: float32 runs have
-no int64; q = 2^-50 of the largest power of two <= h, so U holds displacements up to 2^11
-of them). A step adds to each integer a rounded function of the other variable only
-(Levesque & Verlet 1993):
+u = U q and v = V q / dt with 64-bit integers U and V (q = 2^-50 of the largest power of
+two <= h, so U holds displacements up to 2^11 of them; float32 runs too, 64-bit JAX or
+not: the integers are made and summed under `jax.enable_x64`). A step adds to each
+integer a rounded function of the other variable only (Levesque & Verlet 1993):
   V_half = V + R(a dt^2 / 2q),  U' = U + V_half,  V' = V_half + R(a' dt^2 / 2q),
 with a = (f(u) + b) / rho from the float force at u = U q; the backward pass subtracts the
 same integers, so it meets every forward state exactly. The time-integrated law keeps
@@ -12,7 +12,10 @@ rounded to the grid. The forward values differ from a float run by the rounding 
 kicks to q (1.1e-19 m on the paper grid: below float32's and float64's rounding of u).
 """
 
+import dataclasses
+
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 
 from .._conditions._box import window
@@ -22,62 +25,73 @@ from .._stepper import bond_update, finish_step, kick
 
 # u's grid: q = 2^-50 of the largest power of two <= h; U holds 2^61 q (2^11 spacings).
 _FRACTION_BITS = 50
+_RANGE_BITS = 61
 _HISTORY_BITS = {jnp.dtype(jnp.float32): 21, jnp.dtype(jnp.float64): 50}
-_LOW_BITS = 30
-_LOW = 2**_LOW_BITS
+
+
+def _wide():
+    """The context in which the grid's int64 words are made and combined: without 64-bit
+    JAX, int64 exists only inside it. (Pairs of int32 cost more: XLA recomputed each
+    pair's carry chain in every consumer, and the fixed-point forward run of the small
+    plate took 1.40-1.62x the float run's time against 1.18-1.27x with one word.)"""
+    return jax.enable_x64(True)
 
 
 class Grid(eqx.Module):
-    """The fixed-point grid of a run, q (m): a fixed-point number is a pair of int32
-    arrays (high, low), value (high 2^30 + low) q with 0 <= low < 2^30, so float32 runs
-    (no int64 without x64) hold 61 bits too. Sums of pairs are exact."""
+    """The fixed-point grid of a run, q (m): a fixed-point number is an int64 array X,
+    value X q. Sums are exact."""
 
     q: jnp.ndarray
 
     def count(self, x):
         """x (in units of q already) rounded to a fixed-point number."""
-        high = jnp.floor(x * (1.0 / _LOW))
-        low = jnp.round(x - high * _LOW)
-        return _normal(high.astype(jnp.int32), low.astype(jnp.int32))
+        with _wide():
+            return jnp.round(x).astype(jnp.int64)
 
     def fixed(self, x):
         return self.count(x / self.q)
 
     def real(self, X):
-        high, low = X
-        dtype = self.q.dtype
-        return high.astype(dtype) * (self.q * _LOW) + low.astype(dtype) * self.q
+        with _wide():
+            return X.astype(self.q.dtype) * self.q
 
-    def limit(self) -> int:
-        """|high| beyond which a step may overflow."""
-        return 2**29
-
-
-def _normal(high, low):
-    return high + (low >> _LOW_BITS), low & (_LOW - 1)
+    def out_of_range(self, extent):
+        """Whether the largest |X| of a run (`largest`, per observation) reached 2^61,
+        beyond which a step may overflow."""
+        with _wide():
+            return jnp.max(extent) >= 2**_RANGE_BITS
 
 
 def add(X, Y):
-    return _normal(X[0] + Y[0], X[1] + Y[1])
+    with _wide():
+        return X + Y
 
 
 def subtract(X, Y):
-    return _normal(X[0] - Y[0], X[1] - Y[1])
+    with _wide():
+        return X - Y
 
 
 def select(mask, X, Y):
-    return jnp.where(mask, X[0], Y[0]), jnp.where(mask, X[1], Y[1])
+    with _wide():
+        return jnp.where(mask, X, Y)
+
+
+def largest(X):
+    """max |X| of a fixed-point number, less one on the negative side (an int64 scalar):
+    a non-finite value rounds to -2^63, whose |X| overflows, so it reads as out of range."""
+    with _wide():
+        return jnp.maximum(jnp.max(X), -(jnp.min(X) + 1))
 
 
 def _hold_fixed(motions, X, t, target):
-    """`_hold_each` on both words of a fixed-point field (target: a pair on the box)."""
-    return tuple(
-        _hold_each(motions, X[i], t, lambda m, row, c, i=i: target(m, row, c)[i]) for i in (0, 1)
-    )
+    """`_hold_each` on a fixed-point field (target: a fixed-point number on the box)."""
+    with _wide():
+        return _hold_each(motions, X, t, target)
 
 
 def _box(X, c, m):
-    return X[0][c][window(m.box)], X[1][c][window(m.box)]
+    return X[c][window(m.box)]
 
 
 def _power_of_two_below(x, bits):
@@ -85,12 +99,16 @@ def _power_of_two_below(x, bits):
 
 
 def fixed_point_simulation(sim):
-    """(the Simulation with its law's history on a grid, the displacement grid)."""
+    """(the Simulation with its law's history on a grid and its force's magnitudes made
+    once per bond, the displacement grid). Fused into the force's gathers (the float
+    step's form up to 12 half offsets), each bond's magnitude is made at four reads; the
+    backward pass makes the force too, so both passes make them once."""
     dtype = sim.lattice.spacing.dtype
     law = sim.model.degradation
     if getattr(law, "failure_integral", None) is not None:
         law = law.quantized(_power_of_two_below(law.failure_integral, _HISTORY_BITS[dtype]))
     sim = eqx.tree_at(lambda s: s.model.degradation, sim, law)
+    sim = dataclasses.replace(sim, lattice=dataclasses.replace(sim.lattice, magnitudes_once=True))
     q = _power_of_two_below(sim.lattice.spacing, _FRACTION_BITS)
     return sim, Grid(q.astype(dtype))
 
@@ -102,6 +120,13 @@ def to_fixed(sim, grid: Grid, state: State):
 
 def _kick_size(sim, grid):
     return sim.dt * sim.dt / (2.0 * grid.q)
+
+
+def _not_finite(x):
+    """0 where x is finite, NaN where not. A non-finite kick rounds to 0 (XLA's
+    conversion saturates, NaN to 0): the float state carries it instead, as a float run's
+    would (its u and v stay NaN, and the observables read them)."""
+    return x - x
 
 
 def fixed_step(sim, grid: Grid, state: State, U, V):
@@ -119,7 +144,7 @@ def fixed_step(sim, grid: Grid, state: State, U, V):
             return grid.fixed(m.value(row, t + dt))
 
         U_new = _hold_fixed(sim.motions, U_new, t, position)
-    u = grid.real(U_new)
+    u = grid.real(U_new) + _not_finite(state.u) + _not_finite(state.v)
     du = u - state.u
     intact, history, force, released = bond_update(sim, u, state.intact, state.history)
     t_new = (state.step + 1).astype(dt.dtype) * dt
@@ -133,7 +158,7 @@ def fixed_step(sim, grid: Grid, state: State, U, V):
             return subtract(_box(U_new, c, m), _box(U, c, m))
 
         V_new = _hold_fixed(sim.motions, V_new, t, velocity)
-    v = grid.real(V_new) / dt
+    v = grid.real(V_new) / dt + _not_finite(a) + _not_finite(u)
     new = finish_step(sim, state, (u, v, a), du, (intact, history), released, t_new)
     return new, U_new, V_new
 

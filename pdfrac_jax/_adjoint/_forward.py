@@ -8,7 +8,7 @@ from jax import lax
 
 from .._state import State
 from .._stepper import fold
-from ._fixed import fixed_step, to_fixed
+from ._fixed import fixed_step, largest, to_fixed
 
 
 def _measure(sim, observables, state):
@@ -43,7 +43,7 @@ def _forward(sim, grid, state, observables, every, n_obs):
         carry, _ = lax.scan(one, carry, None, length=every)
         s, U, V, broke_at = carry
         s = fold(s)
-        return (s, U, V, broke_at), (_measure(sim, observables, s), _scalars(s), _largest(U[0]))
+        return (s, U, V, broke_at), (_measure(sim, observables, s), _scalars(s), largest(U))
 
     U, V = to_fixed(sim, grid, state)
     # The start state on the grid (what the run starts from, and the backward pass ends at).
@@ -52,7 +52,7 @@ def _forward(sim, grid, state, observables, every, n_obs):
     (final, U, V, broke_at), (ys, scalars, extent) = lax.scan(interval, start, None, length=n_obs)
     first = jax.tree.map(lambda x: x[None], _measure(sim, observables, state))
     out = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), first, ys)
-    out = eqx.error_if(out, jnp.max(extent) > grid.limit(), _RANGE_MESSAGE)
+    out = eqx.error_if(out, grid.out_of_range(extent), _RANGE_MESSAGE)
     return out, (final, U, V, broke_at, scalars)
 
 

@@ -31,9 +31,10 @@ from ._rebuild import rebuilt_state
 class ReversibleAdjoint(eqx.Module):
     """Reverse mode through `observe` by running the steps backwards (see the module).
 
-    About 2.5 forward runs of time and a few states of memory whatever the number of
-    steps, for the laws whose update can be undone (instant breaking, the time-integrated
-    law, no degradation; not the max-strain law, `irreversible` says why). The forward run
+    About two forward runs of time (1.6-2.5x on the table of docs/differentiating.md) and
+    a few states of memory whatever the number of steps, for the laws whose update can be
+    undone (instant breaking, the time-integrated law, no degradation; not the max-strain
+    law, `irreversible` says why). The forward run
     is computed in fixed point (`pdfrac_jax._adjoint._fixed`): its values differ from the
     default adjoint's float run by the rounding to the grid, and the backward pass meets
     every forward state exactly. Reverse mode only: `jax.jvp` and `jax.jacfwd` need the

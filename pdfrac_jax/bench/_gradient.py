@@ -48,20 +48,27 @@ def _loss_of_scale(setup, n_steps, every, options):
     return loss
 
 
-def _timed(fn, x, repeats):
-    jax.block_until_ready(fn(x))  # compile
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
+def _alternated(fns, x, repeats):
+    """Each function's median time (s) and the median over rounds of its time over the
+    first one's, timed in alternation (A B C A B C ...) after a compiling call each: on a
+    shared machine a ratio within one round is steadier than a ratio of medians."""
+    for fn in fns:
         jax.block_until_ready(fn(x))
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+    times = np.zeros((repeats, len(fns)))
+    for i in range(repeats):
+        for j, fn in enumerate(fns):
+            t0 = time.perf_counter()
+            jax.block_until_ready(fn(x))
+            times[i, j] = time.perf_counter() - t0
+    ratios = np.median(times / times[:, :1], axis=0)
+    return np.median(times, axis=0).tolist(), ratios.tolist()
 
 
 def bench_gradient(
-    cases=CASES, variants=None, precisions=("float32", "float64"), repeats: int = 2, out=print
+    cases=CASES, variants=None, precisions=("float32", "float64"), repeats: int = 3, out=print
 ) -> list[dict]:
-    """Forward and value-and-gradient (d loss / d load scale) of each case and adjoint.
+    """Forward and value-and-gradient (d loss / d load scale) of each case and adjoint,
+    timed in alternation (`repeats` rounds; the ratio is the median of the rounds').
 
     The working memory is XLA's temporary allocation of the compiled program (what the
     gradient needs beyond its inputs and outputs), against the bytes of one state.
@@ -69,30 +76,33 @@ def bench_gradient(
     variants = _variants() if variants is None else variants
     rows = []
     out("reverse mode through observe (loss: sum of K and the damage integral at every")
-    out("10th step; gradient with respect to the load amplitude), medians:")
+    out("10th step; gradient with respect to the load amplitude), medians, the forward run")
+    out(f"and each gradient timed in alternation ({repeats} rounds):")
     for precision in precisions:
         for name, n_steps in cases:
             setup = _setup(name, precision)  # observe runs n_steps, whatever the scene's end
             state_bytes = sum(x.nbytes for x in jax.tree_util.tree_leaves(setup.state))
             scale = jnp.asarray(1.0, setup.state.u.dtype)
-            forward = jax.jit(_loss_of_scale(setup, n_steps, 10, {}))
-            t_forward = _timed(forward, scale, repeats)
-            mib = state_bytes / 2**20
-            out(
-                f"  {name} {n_steps} steps {precision}: forward {t_forward:.2f} s "
-                f"(state {mib:.1f} MiB)"
-            )
-            for variant, options in variants.items():
+            fns = [jax.jit(_loss_of_scale(setup, n_steps, 10, {}))]
+            temps = []
+            for options in variants.values():
                 grad = jax.jit(jax.value_and_grad(_loss_of_scale(setup, n_steps, 10, options)))
                 memory = grad.lower(scale).compile().memory_analysis()
-                temp = getattr(memory, "temp_size_in_bytes", float("nan"))
-                t_grad = _timed(grad, scale, repeats)
+                temps.append(getattr(memory, "temp_size_in_bytes", float("nan")))
+                fns.append(grad)
+            seconds, ratios = _alternated(fns, scale, repeats)
+            mib = state_bytes / 2**20
+            out(
+                f"  {name} {n_steps} steps {precision}: forward {seconds[0]:.2f} s "
+                f"(state {mib:.1f} MiB)"
+            )
+            for j, (variant, temp) in enumerate(zip(variants, temps, strict=True), start=1):
                 row = dict(case=name, steps=n_steps, precision=precision, variant=variant)
-                row.update(forward_s=t_forward, grad_s=t_grad, temp_bytes=temp)
-                row.update(state_bytes=state_bytes)
+                row.update(forward_s=seconds[0], grad_s=seconds[j], ratio=ratios[j])
+                row.update(temp_bytes=temp, state_bytes=state_bytes)
                 rows.append(row)
                 out(
-                    f"    {variant:22s} value+grad {t_grad:6.2f} s ({t_grad / t_forward:4.1f}x "
+                    f"    {variant:22s} value+grad {seconds[j]:6.2f} s ({ratios[j]:4.1f}x "
                     f"the forward), working memory {temp / 2**20:7.1f} MiB "
                     f"({temp / state_bytes:5.1f}x the state)"
                 )
