@@ -116,9 +116,9 @@ def gathered_magnitudes(lattice: Lattice, mags: list, *, contact: bool = False) 
     half offsets, with contact or where the lattice says (`magnitudes_once`), made once,
     as one array behind a barrier. Fused into the gathers, each shifted read of each
     force component redid the bond's stretch and law (float32 step 3x faster in 3D at
-    m = 2 and in 2D at m = 4; -8% with contact; the reversible adjoint's forward run on
-    the small plate 1.47x faster at m = 3). Every pass that must give the step's force bit
-    for bit reads them through this."""
+    m = 2 and in 2D at m = 4; -8% with contact; at m = 3 the reversible adjoint's forward
+    run on the small plate from 1.18-1.27x to 0.76-0.80x the float run's time). Every pass
+    that must give the step's force bit for bit reads them through this."""
     if contact or lattice.magnitudes_once or len(lattice.offsets) > FUSED_MAX_OFFSETS:
         return list(lax.optimization_barrier(jnp.stack(mags)))
     return mags
