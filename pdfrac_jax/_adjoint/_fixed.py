@@ -79,7 +79,8 @@ def select(mask, X, Y):
 
 def largest(X):
     """max |X| of a fixed-point number, less one on the negative side (an int64 scalar):
-    a non-finite value rounds to -2^63, whose |X| overflows, so it reads as out of range."""
+    a count that saturated at -2^63 (-inf, or below the range) has an |X| that overflows,
+    and reads as out of range this way."""
     with _wide():
         return jnp.maximum(jnp.max(X), -(jnp.min(X) + 1))
 
@@ -123,9 +124,9 @@ def _kick_size(sim, grid):
 
 
 def _not_finite(x):
-    """0 where x is finite, NaN where not. A non-finite kick rounds to 0 (XLA's
-    conversion saturates, NaN to 0): the float state carries it instead, as a float run's
-    would (its u and v stay NaN, and the observables read them)."""
+    """0 where x is finite, NaN where not. A NaN kick counts as 0 (XLA's conversion
+    saturates: NaN to 0, +-inf to the ends of int64): the float state carries it instead,
+    as a float run's would (its u and v stay NaN, and the observables read them)."""
     return x - x
 
 

@@ -34,13 +34,13 @@ class ReversibleAdjoint(eqx.Module):
     About two forward runs of time (1.6-2.5x on the table of docs/differentiating.md) and
     a few states of memory whatever the number of steps, for the laws whose update can be
     undone (instant breaking, the time-integrated law, no degradation; not the max-strain
-    law, `irreversible` says why). The forward run
-    is computed in fixed point (`pdfrac_jax._adjoint._fixed`): its values differ from the
-    default adjoint's float run by the rounding to the grid, and the backward pass meets
-    every forward state exactly. Reverse mode only: `jax.jvp` and `jax.jacfwd` need the
-    default (checkpointed) adjoint. The time step dt is not differentiated. With
-    prescribed motion, the conditions' work is not tracked (Energy("external_work"),
-    ("damage") and ("residual") are refused there).
+    law, `irreversible` says why). The forward run is computed in fixed point
+    (`pdfrac_jax._adjoint._fixed`): its values differ from the default adjoint's float
+    run by the rounding to the grid, and the backward pass meets every forward state
+    exactly. Reverse mode only: `jax.jvp` and `jax.jacfwd` need the default
+    (checkpointed) adjoint. The time step dt is not differentiated. With prescribed
+    motion, the conditions' work is not tracked (Energy("external_work"), ("damage") and
+    ("residual") are refused there).
 
     tolerance: the largest difference allowed between the start state and the one the
         backward pass rebuilds (max |u_rebuilt - u| over the largest |u| of the run): 0

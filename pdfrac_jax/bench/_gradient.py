@@ -50,7 +50,7 @@ def _loss_of_scale(setup, n_steps, every, options):
 
 def _alternated(fns, x, repeats):
     """Each function's median time (s) and the median over rounds of its time over the
-    first one's, timed in alternation (A B C A B C ...) after a compiling call each: on a
+    first one's, timed in alternation (A B C A B C ...) after a warm-up call each: on a
     shared machine a ratio within one round is steadier than a ratio of medians."""
     for fn in fns:
         jax.block_until_ready(fn(x))
@@ -83,12 +83,14 @@ def bench_gradient(
             setup = _setup(name, precision)  # observe runs n_steps, whatever the scene's end
             state_bytes = sum(x.nbytes for x in jax.tree_util.tree_leaves(setup.state))
             scale = jnp.asarray(1.0, setup.state.u.dtype)
-            fns = [jax.jit(_loss_of_scale(setup, n_steps, 10, {}))]
+            # Compiled once each: the memory analysis and the timed calls read the same
+            # executable (a jit call after `lower().compile()` compiled it again).
+            fns = [jax.jit(_loss_of_scale(setup, n_steps, 10, {})).lower(scale).compile()]
             temps = []
             for options in variants.values():
                 grad = jax.jit(jax.value_and_grad(_loss_of_scale(setup, n_steps, 10, options)))
-                memory = grad.lower(scale).compile().memory_analysis()
-                temps.append(getattr(memory, "temp_size_in_bytes", float("nan")))
+                grad = grad.lower(scale).compile()
+                temps.append(getattr(grad.memory_analysis(), "temp_size_in_bytes", float("nan")))
                 fns.append(grad)
             seconds, ratios = _alternated(fns, scale, repeats)
             mib = state_bytes / 2**20
