@@ -30,10 +30,21 @@ def long_run(tmp_path_factory):
     scene.write_text(LONG)
     cache = str(tmp / "xla")
     ref = tmp / "reference.h5"
-    start = time.perf_counter()
     subprocess.run(pdfrac_command("run", str(scene), "-o", str(ref), cache=cache), check=True)
-    wall = time.perf_counter() - start  # for kills that land mid-run on a slow machine too
-    return dict(tmp=tmp, scene=scene, cache=cache, reference=ref, wall=wall)
+    return dict(tmp=tmp, scene=scene, cache=cache, reference=ref)
+
+
+def _kill_when_grown(proc, path, size: int) -> bool:
+    """SIGKILL `proc` once the file at `path` holds `size` bytes: a moment in the run's
+    progress whatever the machine's speed (a resumed run's imports and cached compile
+    took 2.5 s here and over 8 s on a loaded 2-core host, longer than its stepping).
+    False if the process ended first."""
+    while proc.poll() is None:
+        if os.path.getsize(path) >= size:
+            proc.send_signal(signal.SIGKILL)
+            return True
+        time.sleep(0.002)
+    return False
 
 
 def test_kill_at_random_moments_then_resume_is_bit_identical(long_run, tmp_path):
@@ -41,65 +52,63 @@ def test_kill_at_random_moments_then_resume_is_bit_identical(long_run, tmp_path)
     kills = int(os.environ.get("PDFRAC_KILLS", "3"))
     out = tmp_path / "killed.h5"
     ref = h5_datasets(long_run["reference"])
+    full_size = os.path.getsize(long_run["reference"])
     cache = long_run["cache"]
     args = ["run", str(long_run["scene"]), "-o", str(out), "--restart-every", "0"]
-    completed, delays, frames_left = False, [], []
+    moments, frames_left = [], []
     total = len(ref["time"])
-    scale = 1.0  # of the late kills' window: halved if a run finished before one landed
-    kills_made = 0
     for _ in range(kills + 4):
         landed = any(0 < n < total for n in frames_left)
-        fresh = not out.exists()
-        if fresh:
+        if len(frames_left) >= kills and landed:
+            break
+        if not out.exists():
+            # A kill while the run starts (imports, compile): 0-0.8 s after its file appears.
             command = pdfrac_command(*args, "--overwrite", cache=cache)
+            proc = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
+            wait_for(out)
+            delay = rng.uniform(0.0, 0.8)
+            moments.append(f"{delay:.3f} s")
+            time.sleep(delay)
+            proc.send_signal(signal.SIGKILL)
         else:
+            # A kill mid-run: once the file has grown by 5-70% of what the rest of the run
+            # writes (frames are written as they are made).
             command = pdfrac_command(
                 "run", "--resume", str(out), "--restart-every", "0", cache=cache
             )
-        proc = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
-        if kills_made < kills or not landed:
-            if fresh:
-                wait_for(out)
-            # A resumed run starts the process again (imports, the cached compile): the
-            # later kills fall at 40-95% of the reference run's wall time (1.5-4 s on the
-            # machine this was written on, twice that on a slower one).
-            late = rng.uniform(0.4, 0.95) * long_run["wall"] * scale
-            delay = rng.uniform(0.0, 0.8) if fresh else late
-            delays.append(round(delay, 3))
-            time.sleep(delay)
-            proc.send_signal(signal.SIGKILL)
-            kills_made += 1
+            before = os.path.getsize(out)
+            fraction = rng.uniform(0.05, 0.7)
+            proc = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
+            target = before + int(fraction * max(full_size - before, 0))
+            moments.append(f"{fraction:.2f} grown")
+            _kill_when_grown(proc, out, target)
         _, err = proc.communicate(timeout=300)
-        finished = proc.returncode == 0
-        if not finished:
-            assert proc.returncode == -signal.SIGKILL, err
-        if out.exists() and not finished:
-            # What a kill leaves is readable, marked incomplete, and every frame in it
-            # equals the uninterrupted run's (durable as written).
-            run = pf.read_run(str(out))
-            n = len(run.times)
-            frames_left.append(n)
-            assert ref["time"][:n].tobytes() == run.times.tobytes()
-            n_damage = len(run.fields["damage"])
-            with h5py.File(out, "r") as f:
-                values = f["fields/damage/values"][:n_damage]
-            assert values.tobytes() == ref["fields/damage/values"][:n_damage].tobytes()
-            if run.completed:  # the kill came after the run had closed its file
-                assert n == total
-                finished = True
-        if finished:
-            if any(0 < n < total for n in frames_left):
-                completed = True
-                break
-            # It finished before any kill landed mid-run (on a loaded machine the
-            # reference ran slower than this run): start again and kill sooner.
-            out.unlink()
-            scale /= 2
-    if not completed:  # the last kill came too late to matter: finish the run
-        finish = ("run", "--resume", str(out)) if out.exists() else (*args, "--overwrite")
-        subprocess.run(pdfrac_command(*finish, cache=cache), check=True, capture_output=True)
-    print(f"kill delays (s): {delays}; frames in the file after each kill: {frames_left}")
-    assert any(0 < n < len(ref["time"]) for n in frames_left)  # a kill landed mid-run
+        if proc.returncode == 0:  # the run ended before the kill
+            break
+        assert proc.returncode == -signal.SIGKILL, err
+        # What a kill leaves is readable, marked incomplete, and every frame in it equals
+        # the uninterrupted run's (durable as written).
+        run = pf.read_run(str(out))
+        n = len(run.times)
+        frames_left.append(n)
+        assert ref["time"][:n].tobytes() == run.times.tobytes()
+        n_damage = len(run.fields["damage"])
+        with h5py.File(out, "r") as f:
+            values = f["fields/damage/values"][:n_damage]
+        assert values.tobytes() == ref["fields/damage/values"][:n_damage].tobytes()
+        if run.completed:  # the kill came after the run had closed its file
+            assert n == total
+            break
+    print(f"kill moments: {moments}; frames in the file after each kill: {frames_left}")
+    assert any(0 < n < total for n in frames_left)  # a kill landed mid-run
+    with h5py.File(out, "r") as f:
+        finished = bool(f.attrs["completed"])
+    if not finished:
+        subprocess.run(
+            pdfrac_command("run", "--resume", str(out), cache=cache),
+            check=True,
+            capture_output=True,
+        )
     assert_same_datasets(long_run["reference"], out)
     with h5py.File(out, "r") as f:
         assert bool(f.attrs["completed"]) and f.attrs["status"] == "completed"
