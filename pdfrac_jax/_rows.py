@@ -14,8 +14,13 @@ rows a = R, ..., 0 and unrolls only the slots. Every read in it is a static slic
   shifts of the trailing axes and carried down the rows with the same one-node shift
   (Horner's scheme: after the last row the carry holds sum_a shift^a T_a).
 
-Bonds live on the *row domain*: the grid grown by p = halo along x and by 2p along the
-other axes (a far share is read up to p beyond the extended domain). The per-bond state
+Bonds live on the *row domain*: the grid grown by p = halo along x, by 2p along the last
+axis (the far shares' carry spans the extended domain there, and a slot's shift reads up
+to p beyond it) and by p along the middle axis of 3D (the carry spans only the grid
+there). On the middle axis the 2p of before computed 1.1x the bonds, and the 100 x 50 x
+10 block's step ran 1.3x as long (results the same bit for bit; 2D has no middle axis
+and compiles the same program). Spanning only the grid on the last axis too was tried:
+1.14x slower on that block (its last axis then 16 long, against 22). The per-bond state
 is laid out in the rows (a gather) on the way in and back in offset order on the way out,
 so the State keeps its [n_offsets, *grid] layout.
 
@@ -111,23 +116,26 @@ def over_bonds(lattice, body, *, nodes=(), bonds=(), constants=(), reduce=()):
             raise ValueError(f"reduce = {how!r}; use one of {REDUCTIONS}.")
     plan = row_plan(lattice.offsets)
     p, R, shape, d = lattice.halo, plan.reach, lattice.shape, lattice.dim
-    q = 2 * p
-    dom = (shape[0] + 2 * p,) + tuple(n + 2 * q for n in shape[1:])
-    ext = tuple(n + 2 * p for n in shape)
+    # The row domain reaches q[i] beyond the grid on trailing axis i: p on the middle
+    # axis of 3D, 2p on the last, where the far shares' carry spans the extended domain.
+    q = (p,) * (d - 2) + (2 * p,)
+    dom = (shape[0] + 2 * p,) + tuple(n + 2 * q_ for n, q_ in zip(shape[1:], q, strict=True))
+    far_dom = (dom[0],) + tuple(n + 2 * (q_ - p) for n, q_ in zip(shape[1:], q, strict=True))
 
     near, far0 = [], []
     for f in nodes:
         lead = f.ndim - d
         padded = lattice.pad(f, 3 * p)
-        near.append(_crop(padded, lead, (2 * p,) + (p,) * (d - 1), dom))
-        # The carried copy: x from -p - R, trailing axes from -3p, so that row a's far
-        # ends f(x + a, y + s) are a static window of it after R - a shifts.
+        near.append(_crop(padded, lead, (2 * p,) + tuple(3 * p - q_ for q_ in q), dom))
+        # The carried copy: x from -p, trailing axis i from -q[i] - p, so that row a's
+        # far ends f(x + a, y + s) are a static window of it after R - a shifts.
         far0.append(
             _crop(
                 padded,
                 lead,
-                (2 * p,) + (0,) * (d - 1),
-                (dom[0] + R,) + tuple(n + 6 * p for n in shape[1:]),
+                (2 * p,) + tuple(2 * p - q_ for q_ in q),
+                (dom[0] + R,)
+                + tuple(n + 2 * q_ + 2 * p for n, q_ in zip(shape[1:], q, strict=True)),
             )
         )
 
@@ -145,8 +153,9 @@ def over_bonds(lattice, body, *, nodes=(), bonds=(), constants=(), reduce=()):
             bond_rows.append(None)
             continue
         fill = False if b.dtype == jnp.bool_ else 0
-        padded = lattice.pad(b, q, fill=fill)
-        bond_rows.append(to_rows(_crop(padded, 1, (p,) + (0,) * (d - 1), dom), fill))
+        padded = lattice.pad(b, 2 * p, fill=fill)
+        start = (p,) + tuple(2 * p - q_ for q_ in q)
+        bond_rows.append(to_rows(_crop(padded, 1, start, dom), fill))
     const_rows = [to_rows(jnp.asarray(c), 0) for c in constants]
 
     def fill_of(how):
@@ -155,7 +164,7 @@ def over_bonds(lattice, body, *, nodes=(), bonds=(), constants=(), reduce=()):
     def combine(how):
         return jnp.maximum if how == "max" else jnp.add
 
-    grid_start = (p,) + (q,) * (d - 1)
+    grid_start = (p,) + q
     # Accumulators: one per term, d per "div" term (its vector's components).
     acc_how = [how for how in reduce for _ in range(d if how == "div" else 1)]
     acc_index = np.cumsum([0] + [d if how == "div" else 1 for how in reduce])[:-1]
@@ -200,8 +209,8 @@ def over_bonds(lattice, body, *, nodes=(), bonds=(), constants=(), reduce=()):
                     value = stacked[t][j] if c is None else unit[j, c] * stacked[t][j]
                     near_acc[i] = op(near_acc[i], _crop(value, 0, grid_start, shape))
                     if not near_only[t]:
-                        # T(y): the far share of the bond at y - s, on the extended domain.
-                        shifted = _crop(value, 0, (0,) + tuple(q - p - c_ for c_ in s), ext)
+                        # T(y): the far share of the bond at y - s, on far_dom.
+                        shifted = _crop(value, 0, (0,) + tuple(p - c_ for c_ in s), far_dom)
                         slot_far = shifted if slot_far is None else op(slot_far, shifted)
                 if slot_far is not None:
                     far_acc[i] = op(_shift_down(far_acc[i], 0, fill_of(how)), slot_far)
@@ -217,7 +226,7 @@ def over_bonds(lattice, body, *, nodes=(), bonds=(), constants=(), reduce=()):
 
     dtype = lattice.spacing.dtype
     near_init = [jnp.full(shape, fill_of(how), dtype) for how in acc_how]
-    far_init = [jnp.full(ext, fill_of(how), dtype) for how in acc_how]
+    far_init = [jnp.full(far_dom, fill_of(how), dtype) for how in acc_how]
     unit_rows = to_rows(jnp.asarray(lattice.unit_vectors, dtype), 0)
     (_, near_acc, far_acc), ys = lax.scan(
         row, (far0, near_init, far_init), (bond_rows, const_rows, unit_rows)
@@ -231,7 +240,7 @@ def over_bonds(lattice, body, *, nodes=(), bonds=(), constants=(), reduce=()):
     )
     fields = []
     for how, own, other in zip(acc_how, near_acc, far_acc, strict=True):
-        other = _crop(other, 0, (p,) * d, shape)
+        other = _crop(other, 0, (p,) + tuple(q_ - p for q_ in q), shape)
         fields.append(own - other if how == "div" else combine(how)(own, other))
     out = []
     for t, how in enumerate(reduce):
