@@ -118,7 +118,7 @@ def over_bonds(lattice, body, *, nodes=(), bonds=(), constants=(), reduce=()):
     p, R, shape, d = lattice.halo, plan.reach, lattice.shape, lattice.dim
     # The row domain reaches q[i] beyond the grid on trailing axis i: p on the middle
     # axis of 3D, 2p on the last, where the far shares' carry spans the extended domain.
-    q = (p,) * (d - 2) + (2 * p,)
+    q = tuple(2 * p if axis == d - 1 else p for axis in range(1, d))
     dom = (shape[0] + 2 * p,) + tuple(n + 2 * q_ for n, q_ in zip(shape[1:], q, strict=True))
     far_dom = (dom[0],) + tuple(n + 2 * (q_ - p) for n, q_ in zip(shape[1:], q, strict=True))
 

@@ -171,6 +171,30 @@ def test_resume_from_python_continues_the_same_setup(tmp_path):
         pf.solve(other, output=str(tmp_path / "again.h5"), resume=True)
 
 
+def test_a_grown_row_that_was_never_written_is_not_read_as_a_frame(tmp_path):
+    # What a kill between a dataset's grown extent reaching the disk and its new row's
+    # flush leaves (seen in CI): every series one row longer, the new rows fill values.
+    setup = pf.Scene.from_toml(builtin_scene_text("small")).build()
+    path = tmp_path / "run.h5"
+    pf.solve(setup, n_steps=40, output=str(path))
+    whole = pf.read_run(str(path))
+    with h5py.File(path, "r+") as f:
+        assert list(f.attrs["rows_written"]) == [len(whole.times)] * len(f.attrs["rows_written"])
+        f.attrs["completed"] = False
+        for name in ["time", *(f"energies/{k}" for k in f["energies"])]:
+            f[name].resize(f[name].shape[0] + 1, axis=0)
+        for group in f["fields"].values():
+            for name in ("values", "time"):
+                group[name].resize(group[name].shape[0] + 1, axis=0)
+    run = pf.read_run(str(path))
+    assert run.times.tobytes() == whole.times.tobytes()
+    for name, values in whole.fields.items():
+        assert run.fields[name].tobytes() == values.tobytes()
+        assert run.field_times[name].tobytes() == whole.field_times[name].tobytes()
+    for key, series in whole.energies.items():
+        assert run.energies[key].tobytes() == series.tobytes()
+
+
 def test_run_file_locked_by_another_writer_is_not_replaced(tmp_path):
     path = tmp_path / "busy.h5"
     holder = subprocess.Popen(

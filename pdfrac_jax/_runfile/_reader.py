@@ -54,11 +54,15 @@ def read_run(path: str) -> RunData:
     """
     with _open_run(path) as f:
         fields, field_times = {}, {}
-        n_frames = f["time"].shape[0]
+        written = rows_written(f)
+        n_frames = min(f["time"].shape[0], written.get("time", np.inf))
         for name, group in f["fields"].items():
-            n = _readable_rows(
-                group["values"], min(group["values"].shape[0], group["time"].shape[0])
+            n = min(
+                group["values"].shape[0],
+                group["time"].shape[0],
+                written.get(f"fields/{name}/values", np.inf),
             )
+            n = _readable_rows(group["values"], n)
             fields[name] = from_file_layout(name, group["values"][:n])
             field_times[name] = group["time"][:n]
         return RunData(
@@ -77,6 +81,15 @@ def read_run(path: str) -> RunData:
             scheme=str(f.attrs.get("scheme", "dynamic")),
             quasi_static={k: v[:n_frames] for k, v in f.get("quasi_static", {}).items()},
         )
+
+
+def rows_written(f: h5py.File) -> dict[str, int]:
+    """{series: rows flushed} from the writer's root attribute `rows_written` (the
+    restart slots' series order); {} for a file written before it, read by extents."""
+    if "rows_written" not in f.attrs or "restart" not in f:
+        return {}
+    names = [x.decode() if isinstance(x, bytes) else str(x) for x in f["restart"].attrs["series"]]
+    return dict(zip(names, (int(n) for n in f.attrs["rows_written"]), strict=True))
 
 
 def _readable_rows(ds: h5py.Dataset, n: int) -> int:

@@ -82,6 +82,7 @@ class H5Writer:
             f.flush()
             writer = cls(path, f, lattice)
             writer.restart.write(state, writer.rows())
+            writer._mark_written()
             return writer
 
         return create_in_place(path, build, overwrite=overwrite)
@@ -175,6 +176,16 @@ class H5Writer:
             if name.startswith(("energies/", "reactions/", "quasi_static/")):
                 series.truncate(n_frames)
         self.file.flush()
+        self._mark_written()
+
+    def _mark_written(self) -> None:
+        """Record the rows flushed so far (root attribute `rows_written`, per series of
+        the restart slots), then flush it: a reader trusts no row beyond it. A dataset's
+        grown extent can reach the disk before its new row does (HDF5 evicts metadata
+        when it likes, and a chunk holds several rows), and a kill between the two left
+        a row of fill values that read as a frame."""
+        self.file.attrs.modify("rows_written", np.asarray(self.rows(), np.int64))
+        self.file.flush()
 
     def write_frame(self, t: float, frame: dict) -> None:
         series = self.series
@@ -189,7 +200,8 @@ class H5Writer:
             else:
                 series[f"fields/{name}/values"].append(to_file_layout(name, value))
                 series[f"fields/{name}/time"].append(t)
-        self.file.flush()  # the frame is durable from here on
+        self.file.flush()
+        self._mark_written()  # the frame is durable from here on
         # The XDMF sidecar is rewritten whole: keep that off the per-frame path.
         if time.monotonic() - self._xdmf_written > 5.0:
             self.write_xdmf()
