@@ -8,6 +8,7 @@ import numpy as np
 
 from .._errors import RunFileError
 from ._layout import file_to_grid, from_file_layout, open_run_file
+from ._restart import RestartSlots
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,9 +87,9 @@ def read_run(path: str) -> RunData:
 def rows_written(f: h5py.File) -> dict[str, int]:
     """{series: rows flushed} from the writer's root attribute `rows_written` (the
     restart slots' series order); {} for a file written before it, read by extents."""
-    if "rows_written" not in f.attrs or "restart" not in f:
+    if "rows_written" not in f.attrs:
         return {}
-    names = [x.decode() if isinstance(x, bytes) else str(x) for x in f["restart"].attrs["series"]]
+    names = RestartSlots(f).series
     return dict(zip(names, (int(n) for n in f.attrs["rows_written"]), strict=True))
 
 

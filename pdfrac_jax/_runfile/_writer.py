@@ -175,7 +175,6 @@ class H5Writer:
         for name, series in self.series.items():
             if name.startswith(("energies/", "reactions/", "quasi_static/")):
                 series.truncate(n_frames)
-        self.file.flush()
         self._mark_written()
 
     def _mark_written(self) -> None:
