@@ -1,7 +1,7 @@
 """A penny-shaped crack in a glass block under tension, at equilibrium: the crack's opening
-against Sneddon's solution, and the load at which it grows against Griffith's.
+against Sneddon's solution (the load at which it grows: penny_growth.py).
 
-    python examples/penny_crack.py [--nodes 24] [--radius 6] [--growth] [--out DIR]
+    python examples/penny_crack.py [--nodes 24] [--radius 6] [--out DIR]
 
 The block has `--nodes` nodes per side (h = 1 mm), the flat disc crack of `--radius`
 spacings lies at its centre, normal to z. The bottom three layers are held, the top three
@@ -16,10 +16,6 @@ u_z between the two node layers beside the crack, less what an uncracked layer s
 delta^2 = c^2 (a_eff^2 - r^2) over r < 0.8 a gives the profile's scale c against Sneddon's
 8 (1 - nu^2) sigma / (pi E), and the effective radius a_eff (the nonlocal crack reaches
 about a spacing further than the cut bonds).
-
-Growth (--growth): the grip displacement in load steps with bond breaking (instant law);
-the first load step at which bonds beyond the cut break, against Griffith's
-sigma_c = sqrt(pi E Gc / (4 (1 - nu^2) a)) for a penny crack.
 """
 
 import argparse
@@ -133,7 +129,6 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--nodes", type=int, default=24, help="nodes per side of the block")
     parser.add_argument("--radius", type=int, default=6, help="crack radius in spacings")
-    parser.add_argument("--growth", action="store_true", help="also load until it grows")
     parser.add_argument("--out", default=None, help="folder for penny_crack.png")
     args = parser.parse_args(argv)
     jax.config.update("jax_enable_x64", True)
@@ -158,32 +153,6 @@ def main(argv=None):
         os.makedirs(args.out, exist_ok=True)
         plot(result, os.path.join(args.out, "penny_crack.png"))
         print(f"figure: {os.path.join(args.out, 'penny_crack.png')}")
-    if args.growth:
-        a = args.radius * 1e-3
-        griffith = np.sqrt(np.pi * E * 135.0 / (4 * (1 - NU**2) * a))
-        # Grip displacement for 1.6 sigma_c, from the elastic run's stress per displacement.
-        pull = 1.6 * griffith / result["sigma"] * 2e-6
-        steps = 16
-        grow = penny_scene(args.nodes, args.radius, pull=pull, steps=steps, law="instant_break")
-        qs = pf.quasi_static(grow.build())
-        side = args.nodes * 1e-3
-        stress = qs.reactions[:, 1, 2] / side**2
-        first = int(np.argmax(qs.broken > 0)) if np.any(qs.broken > 0) else None
-        print(
-            f"Griffith: sigma_c = {griffith / 1e6:.2f} MPa for a = {a * 1e3:.0f} mm; "
-            f"{steps} load steps in {qs.wall_time:.0f} s"
-        )
-        for i in range(len(qs.times)):
-            print(
-                f"  load step {i:2d}: sigma {stress[i] / 1e6:6.2f} MPa, broken {int(qs.broken[i])}"
-                f"{', unstable' if qs.unstable[i] else ''}"
-            )
-        if first is not None:
-            print(
-                f"grows at sigma = {stress[first] / 1e6:.2f} MPa "
-                f"({stress[first] / griffith:.2f} sigma_c; the step before held "
-                f"{stress[first - 1] / 1e6:.2f} MPa)"
-            )
 
 
 if __name__ == "__main__":

@@ -120,12 +120,31 @@ def test_penny_crack_example_opens_as_sneddon_says(tmp_path):
     assert (tmp_path / "penny_crack.png").exists()
 
 
-@pytest.mark.slow  # 16 load steps with breaking on a 24^3 block (~4 min)
-def test_penny_crack_grows_below_griffith_on_a_cohesive_length_crack():
-    out = _run("penny_crack.py", "--growth", timeout=1200)
-    ratio = float(re.search(r"grows at sigma = [0-9.]+ MPa \(([0-9.]+) sigma_c", out).group(1))
-    assert 0.4 < ratio < 0.8  # a = 6 mm against the cohesive length 3.5 mm: not Griffith's
-    assert "unstable" in out
+def _growth_rows(out):
+    """The table rows of penny_growth.py: block, a, sigma_c, sigma_G, initiation, peak."""
+    number = r"\s+([0-9.]+)"
+    rows = re.findall(r"^(\d+)\^3" + 5 * number, out, re.M)
+    return [tuple(float(x) for x in row) for row in rows]
+
+
+def test_penny_growth_brackets_initiation_and_peak_below_griffith():
+    out = _run("penny_growth.py", "--sizes", "12", "--tolerance", "0.02", timeout=600)
+    ((nodes, a, sneddon, griffith, initiation, peak),) = _growth_rows(out)
+    assert (nodes, a) == (12, 3.0)
+    # a = 3 h is far below the cohesive length: the crack starts and runs below Griffith's,
+    # the finite block's Griffith load below Sneddon's infinite body's.
+    assert 0.4 * griffith < initiation <= peak < griffith < sneddon
+
+
+@pytest.mark.slow  # two blocks, 24^3 and 32^3, loaded until the crack runs (~8 min)
+def test_penny_growth_follows_griffith_slope_with_a_process_zone(tmp_path):
+    out = _run("penny_growth.py", "--sizes", "24,32", "--out", str(tmp_path), timeout=1800)
+    rows = _growth_rows(out)
+    ratios = [peak / griffith for *_, griffith, _, peak in rows]
+    assert 0.6 < ratios[0] < ratios[1] < 1.0  # nearer Griffith's as a grows against eps
+    k = float(re.search(r"k / Griffith = ([0-9.]+)", out).group(1))
+    assert abs(k - 1) < 0.1  # 1/sigma^2 against a: Griffith's slope
+    assert (tmp_path / "penny_growth.png").exists()
 
 
 @pytest.mark.slow  # the thin slab's step is slow (a 3-node minor axis; ~45 s)
