@@ -59,32 +59,33 @@ def compliance_release_rate(nodes: int, radius: int) -> dict:
 
 
 def load_until_it_runs(setup, side: float, *, tolerance: float, first_step: float = 0.1):
-    """Adaptive load steps in the load time t (the grip displacement's ramp): initiation
-    and peak, each bracketed to `tolerance` (relative, in t). Returns the accepted
-    equilibria's (t, sigma, bonds broken) and the two brackets."""
-    t, step, phase = 0.0, first_step, "initiation"
-    accepted, brackets = [(0.0, 0.0, 0)], {}
-    while "peak" not in brackets:
+    """Adaptive load steps in the load time t (the grip displacement's ramp), each
+    failing step halved until it is `tolerance` (relative, in t) past the last accepted
+    one. Returns the accepted equilibria's (t, sigma, bonds broken) and the stresses at
+    initiation (the last before any bond beyond the cut breaks) and at the peak."""
+    t, step, initiation, peak = 0.0, first_step, None, None
+    accepted = [(0.0, 0.0, 0)]
+    while peak is None:
         trial = t + step
         if trial > 1.0:  # the grip's ramp ends at t = 1: Sneddon's sigma_c, were it elastic
             raise RuntimeError(f"the crack did not run by sigma = {accepted[-1][1]:.4g} Pa")
         record = pf.quasi_static(setup, [trial], max_rounds=30, max_relaxation=3000)
         broke, unstable = int(record.broken[0]), bool(record.unstable[0])
         sigma = float(record.reactions[0, 1, 2]) / side**2
-        accept = broke == 0 if phase == "initiation" else not unstable
+        accept = broke == 0 if initiation is None else not unstable
         if not accept and step > tolerance * max(t, first_step):
             step /= 2
             continue
-        if not accept and phase == "initiation":
-            brackets["initiation"] = (t, trial, accepted[-1][1])
-            phase, step, accept = "peak", 4 * step, not unstable  # settled: grows stably
+        if not accept and initiation is None:
+            initiation = accepted[-1][1]
+            step, accept = 4 * step, not unstable  # the breaks settled: it grows stably
         if not accept:
-            brackets["peak"] = (t, trial, max(s for _, s, _ in accepted))
+            peak = max(s for _, s, _ in accepted)
             continue
         t = trial
         setup = eqx.tree_at(lambda s: s.state, setup, record.state)
         accepted.append((t, sigma, broke))
-    return accepted, brackets
+    return accepted, initiation, peak
 
 
 def grow(nodes: int, tolerance: float) -> dict:
@@ -96,15 +97,15 @@ def grow(nodes: int, tolerance: float) -> dict:
     griffith = np.sqrt(GC / lefm["g"])
     pull = sneddon / lefm["stress_per_pull"]  # t = 1: Sneddon's sigma_c, were it elastic
     setup = penny_scene(nodes, radius, pull=pull, steps=1, law="instant_break").build()
-    accepted, brackets = load_until_it_runs(setup, side, tolerance=tolerance)
+    accepted, initiation, peak = load_until_it_runs(setup, side, tolerance=tolerance)
     return dict(
         nodes=nodes,
         a=a,
         g=lefm["g"],
         sneddon=sneddon,
         griffith=griffith,
-        initiation=brackets["initiation"][2],
-        peak=brackets["peak"][2],
+        initiation=initiation,
+        peak=peak,
         steps=len(accepted) - 1,
         wall=time.perf_counter() - start,
         curve=np.asarray([(t * pull, s) for t, s, _ in accepted]),
