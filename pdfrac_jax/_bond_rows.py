@@ -2,8 +2,9 @@
 the internal force, the bond state at t = 0 and the frames' energies and node fields.
 
 Each is one `over_bonds` with the same per-bond formulas as the unrolled passes of
-`_model` and `_stepper` (which `uses_rows` routes here); they agree to rounding, not to
-the bit (the sums run in another order).
+`_model` and `_stepper` (which `uses_rows` routes here; the step's bond pass from
+`step_on_rows` on); they agree to rounding, not to the bit (the sums run in another
+order).
 """
 
 import jax.numpy as jnp

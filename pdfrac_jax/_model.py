@@ -120,8 +120,30 @@ def gathered_magnitudes(lattice: Lattice, mags: list, *, contact: bool = False) 
     run on the small plate from 1.18-1.27x to 0.76-0.80x the float run's time). Every pass
     that must give the step's force bit for bit reads them through this."""
     if contact or lattice.magnitudes_once or len(lattice.offsets) > FUSED_MAX_OFFSETS:
-        return list(lax.optimization_barrier(jnp.stack(mags)))
+        return made_once(mags)
     return mags
+
+
+#: How many half offsets' bond arrays `made_once` stacks together.
+MADE_ONCE_GROUP = 8
+
+
+def offset_groups(n_offsets: int) -> list[slice]:
+    """The half offsets in consecutive groups of `MADE_ONCE_GROUP`."""
+    return [
+        slice(i, min(i + MADE_ONCE_GROUP, n_offsets)) for i in range(0, n_offsets, MADE_ONCE_GROUP)
+    ]
+
+
+def made_once(arrays: list) -> list:
+    """Per-offset bond arrays computed once, behind a barrier, as stacks of
+    `MADE_ONCE_GROUP` offsets; returned as the list of their rows.
+
+    A stack of more offsets (46 in 3D at m = 3) was not fused with its operands: XLA
+    computed each offset apart and copied them into the stack (3.3 ms of a 34 ms step
+    on 48^3 nodes)."""
+    groups = [jnp.stack(arrays[g]) for g in offset_groups(len(arrays))]
+    return [row for group in lax.optimization_barrier(groups) for row in group]
 
 
 #: The most half offsets whose force magnitudes stay fused into the force's gathers: the

@@ -25,8 +25,10 @@ is laid out in the rows (a gather) on the way in and back in offset order on the
 so the State keeps its [n_offsets, *grid] layout.
 
 `uses_rows` says which stencils take this path: from `ROW_MIN_OFFSETS` half offsets
-on. Below it the unrolled step is faster (2D m = 3: 2.2 ns a bond unrolled, 6-10 here; at
-m >= 5 this path is faster than the unrolled one); the seed's m = 3 is never touched.
+on. Below it the unrolled step is faster (2D m = 3: 2.2 ns a bond unrolled, 6-10 here);
+the seed's m = 3 is never touched. The step's bond pass has its own threshold,
+`step_on_rows`: unrolled on stacks of offsets (`_stepper._grouped_bond_update`) it is
+faster than here up to 2D m = 5 and 3D m = 3.
 """
 
 import functools
@@ -39,12 +41,33 @@ from jax import lax
 #: From this many half offsets on, the rows (2D m >= 5, 3D m >= 3; 2D m = 4 has 22).
 ROW_MIN_OFFSETS = 25
 
+#: From this many half offsets on, the step's bond pass too (2D m >= 6, 3D m >= 4). Below
+#: it the step runs unrolled on stacks of offsets (`_stepper._grouped_bond_update`):
+#: against the rows 0.45-0.52x the time a step in 3D at m = 3 and 0.94x in 2D at m = 5,
+#: compiling in about half the time. The other passes (energies, frames) stay on rows
+#: from `ROW_MIN_OFFSETS`: unrolled they compiled 4x as long.
+STEP_ROW_MIN_OFFSETS = 50
+
+#: The step's bond pass also stays on rows where the grid's last axis, halo included,
+#: is this short or shorter: there the unrolled step compiled 2-3x as long as on rows
+#: (7.8-10.7 s against 3.5-4.1 s on 100 x 50 x 10-12 nodes) for little or no gain a step.
+STEP_ROW_MAX_LAST_AXIS = 16
+
 REDUCTIONS = ("add", "max", "div")
 
 
 def uses_rows(lattice) -> bool:
     """Whether the lattice's bond passes run as the scan over rows."""
     return len(lattice.offsets) >= ROW_MIN_OFFSETS
+
+
+def step_on_rows(lattice) -> bool:
+    """Whether the step's bond pass (and the force that must match it bit for bit: the
+    reversible adjoint's) runs as the scan over rows."""
+    if len(lattice.offsets) >= STEP_ROW_MIN_OFFSETS:
+        return True
+    short = lattice.shape[-1] + 2 * lattice.halo <= STEP_ROW_MAX_LAST_AXIS
+    return uses_rows(lattice) and short
 
 
 class RowPlan(NamedTuple):

@@ -5,6 +5,7 @@ import jax.numpy as jnp
 from jax import lax
 from jaxtyping import Array, Float, Int
 
+from ._bond_groups import grouped_bond_update, uses_groups
 from ._bond_rows import step_bond_pass
 from ._conditions import (
     NoFailRegion,
@@ -20,7 +21,7 @@ from ._jit import dispatch_jit
 from ._lattice import Lattice
 from ._loads import BodyForce, body_force
 from ._model import Model, bond_r, elastic_energy, force_density, pair_energy_weight
-from ._rows import uses_rows
+from ._rows import step_on_rows
 from ._state import State
 
 
@@ -155,7 +156,7 @@ def bond_update(sim: Simulation, u, intact, history):
     node (None without energy tracking)."""
     model, lattice, dt = sim.model, sim.lattice, sim.dt
     law = model.degradation
-    if uses_rows(lattice):  # a large stencil: the scan over rows (`_rows`)
+    if step_on_rows(lattice):  # a large stencil: the scan over rows (`_rows`)
         return step_bond_pass(sim, u, intact, history)
     r_c = model.potential.critical_r
     # Bonds on the extended domain (grid + halo, no bonds in the halo): the force then
@@ -163,9 +164,9 @@ def bond_update(sim: Simulation, u, intact, history):
     r = bond_r(lattice, u, extended=True)
     intact_ext = lattice.pad(intact, fill=False)
     history_ext = None if history is None else lattice.pad(history)
-    protected = None
-    if sim.no_fail is not None:
-        protected = sim.no_fail.protected_on_box(lattice)
+    protected = None if sim.no_fail is None else sim.no_fail.protected_on_box(lattice)
+    if uses_groups(lattice):  # above the seed's stencils: on stacks of offsets
+        return grouped_bond_update(sim, r, intact_ext, history_ext, protected)
     intact_k, history_k, gamma_new, slopes = [], [], [], []
     # Energy released by degradation, per node (each half bond at its first node): the
     # step reduces nothing; `advance` sums the pending arrays once per call (a reduction
@@ -177,7 +178,7 @@ def bond_update(sim: Simulation, u, intact, history):
         ok, hist = law.update(intact_ext[k], hist_old, r[k], r_c, dt)
         if protected is not None:
             ok, hist = hold_bonds_on_box(
-                sim.no_fail, lattice, protected, k, intact_ext[k], hist_old, ok, hist
+                sim.no_fail, lattice, protected[k], intact_ext[k], hist_old, ok, hist
             )
         gam = law.gamma(ok, hist, r_c).astype(u.dtype)
         if sim.track_energy:

@@ -76,5 +76,6 @@ def test_stencil_bench_row():
     import io
 
     (row,) = bench_stencil(cases=((2, 5.0),), steps=2, stream=io.StringIO())
-    assert row["offsets"] == 34 and row["rows"] and row["nodes"] == 480 * 240
+    # 34 half offsets: the step on stacks of offsets (rows from 50; the energies from 25)
+    assert row["offsets"] == 34 and not row["rows"] and row["nodes"] == 480 * 240
     assert row["compile_s"] > 0 and row["ms"] > 0 and row["ns_per_bond"] > 0

@@ -29,7 +29,11 @@ def _block(m):
     return pf.build_lattice(body, 2e-3, m * 2e-3, dtype=jnp.float64)
 
 
-LATTICES = {"2D m = 5, holed": lambda: _holed_plate(5.0), "3D m = 3, notched": lambda: _block(3.0)}
+LATTICES = {
+    "2D m = 5, holed": lambda: _holed_plate(5.0),
+    "3D m = 3, notched": lambda: _block(3.0),
+    "3D m = 4, notched": lambda: _block(4.0),  # the step on rows too (125 half offsets)
+}
 
 
 def _degraded(model, lat, seed):
@@ -103,9 +107,24 @@ def test_rows_energy_fields_and_force_match_the_offset_lists(name):
 @pytest.mark.slow  # verification tier (20 s of the default run)
 @pytest.mark.parametrize("name", LATTICES)
 def test_rows_step_force_with_contact_and_no_fail(name):
+    _check_step_force(LATTICES[name]())
+
+
+def test_grouped_3d_step_force_with_contact_and_no_fail():
+    """3D m = 3 with a last axis of 16 nodes (20 with the halo): the step's bond pass
+    unrolled on stacks of offsets, not on rows (the thin blocks above take the rows)."""
+    body = pf.ShapeDifference(
+        pf.Rectangle((0, 0, 0), (0.02, 0.016, 0.032)),
+        pf.Rectangle((0, 0, 0), (0.008, 0.006, 0.032)),
+    )
+    lat = pf.build_lattice(body, 2e-3, 3 * 2e-3, dtype=jnp.float64)
+    assert lat.shape[-1] == 16 and len(lat.offsets) == 46
+    _check_step_force(lat)
+
+
+def _check_step_force(lat):
     """The step's bond pass: its force (a' rho from a state at rest) against the lists'
     force with contact; bonds stretched past breaking survive on a no-fail region only."""
-    lat = LATTICES[name]()
     model = glass_model()
     model = pf.Model(
         model.potential,
@@ -141,13 +160,16 @@ def test_rows_step_force_with_contact_and_no_fail(name):
     )
 
 
-def test_large_stencil_step_matches_the_numpy_baseline_through_breaking():
+@pytest.mark.parametrize(
+    "m, offsets", [(5, 34), (6, 54)], ids=["m = 5, unrolled, made once", "m = 6, rows"]
+)
+def test_large_stencil_step_matches_the_numpy_baseline_through_breaking(m, offsets):
     d = paper_like_scene(60, 30, "float64").to_dict()
-    d["grid"]["horizon"] = 5 * 2e-3
+    d["grid"]["horizon"] = m * 2e-3
     for load in d["load"]:  # three times the paper's load: bonds break from step ~40 on
         load["force"] = [3 * x for x in load["force"]]
     sim = pf.Scene.from_dict(d).build().simulation
-    assert len(sim.lattice.offsets) == 34
+    assert len(sim.lattice.offsets) == offsets
     st = pf.advance(sim, pf.initial_state(sim), 60)
     ref = NumpyStepper(sim)
     carry = [np.asarray(st.u), np.asarray(st.v), np.asarray(st.a), np.asarray(st.intact)]
@@ -163,8 +185,8 @@ def test_large_stencil_step_matches_the_numpy_baseline_through_breaking():
 
 
 def test_the_step_grows_with_the_stencils_reach_not_its_offsets():
-    """What XLA compiles: the step's program at m = 10 (152 half offsets) against m = 5
-    (34): the rows unroll 19 slots against 9, the offsets would be 4.5x."""
+    """What XLA compiles: the step's program at m = 10 (152 half offsets) against m = 6
+    (54), both on rows: the rows unroll 19 slots against 11, the offsets would be 2.8x."""
 
     def equations(jaxpr):  # all of them, those inside a scan's or a jit's body too
         count = 0
@@ -184,6 +206,6 @@ def test_the_step_grows_with_the_stencils_reach_not_its_offsets():
         st = pf.initial_state(sim)
         return equations(jax.make_jaxpr(pf.step)(sim, st).jaxpr), len(lat.offsets)
 
-    (small, n_small), (large, n_large) = size(5.0), size(10.0)
-    assert n_large / n_small > 4.4
-    assert large / small < 2.6
+    (small, n_small), (large, n_large) = size(6.0), size(10.0)
+    assert n_large / n_small > 2.8
+    assert large / small < 1.8  # 1.59

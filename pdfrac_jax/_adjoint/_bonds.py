@@ -18,6 +18,7 @@ import jax
 import jax.numpy as jnp
 from jax import lax
 
+from .._bond_groups import grouped_step_force, uses_groups
 from .._bond_rows import stepped_force
 from .._model import (
     bond_divergence,
@@ -26,7 +27,7 @@ from .._model import (
     gathered_magnitudes,
     pair_energy_weight,
 )
-from .._rows import uses_rows
+from .._rows import step_on_rows
 
 
 def bond_parameters(sim):
@@ -116,7 +117,8 @@ def reverse_bond_pass(
     protected = _protected_extended(sim) if sim.no_fail is not None else None
     r_c = sim.model.potential.critical_r
     coef = force_coefficients(sim.model, lattice)
-    rows = uses_rows(lattice)  # the force then comes from the rows' pass (below)
+    rows = step_on_rows(lattice)  # the force then comes from the rows' pass (below)
+    grouped = not rows and uses_groups(lattice)  # or the stacks' (`_bond_groups`)
     mags, cot_r, hist_old_k, cot_hist_old_k = [], [], [], []
     cot_params = jax.tree.map(jnp.zeros_like, eqx.filter(params, eqx.is_inexact_array))
     varied = tuple(p if d else None for p, d in zip(params, differentiate, strict=True))
@@ -140,7 +142,7 @@ def reverse_bond_pass(
         p_bar, r_bar, h_bar = vjp((cot_mag, cot_h, cot_released_ext))
         if any(differentiate):
             cot_params = _accumulate(cot_params, p_bar)
-        if not rows:
+        if not rows and not grouped:
             # The force as the forward step computes it, bit for bit (the VJP's own primal
             # differs in the last bits, and the fixed-point reversal needs the same
             # integers).
@@ -154,10 +156,12 @@ def reverse_bond_pass(
         if h_bar is not None:
             cot_hist_old_k.append(lattice.interior(h_bar))
     # The force by the forward step's own expression (`bond_divergence` of the same
-    # magnitudes, or the rows' pass for a wide stencil): any other grouping rounds
+    # magnitudes, the groups' or the rows' pass for a wide stencil): any other grouping rounds
     # differently, and the fixed-point reversal needs the forward's integers back.
     if rows:
         force = stepped_force(sim, u, lattice.interior(intact_ext), history)
+    elif grouped:
+        force = grouped_step_force(sim, r, intact_ext, hist_ext)
     else:
         force = bond_divergence(lattice, gathered_magnitudes(lattice, mags))
     # r's cotangents stored once per bond: read inline, XLA redid the whole per-bond

@@ -80,12 +80,14 @@ def hold_bonds(protected, intact_old, hist_old, intact_new, hist_new):
     return ok, jnp.where(protected, hist_old, hist_new)
 
 
-def hold_bonds_on_box(region, lattice, protected, k, intact_old, hist_old, ok, hist):
-    """`hold_bonds` on the region's bond box of offset k's extended-domain arrays."""
+def hold_bonds_on_box(region, lattice, protected, intact_old, hist_old, ok, hist):
+    """`hold_bonds` on the region's bond box of extended-domain bond arrays: one offset's
+    ([*ext], `protected` its mask on the box) or a stack of offsets' ([n, *ext], their
+    masks stacked)."""
     box = region.bond_box(lattice)
-    w = window(box)
+    w = window(box, ok.ndim - lattice.dim)
     kept_ok, kept_hist = hold_bonds(
-        protected[k],
+        protected,
         intact_old[w],
         None if hist_old is None else hist_old[w],
         ok[w],

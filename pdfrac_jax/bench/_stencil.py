@@ -4,7 +4,8 @@ One child process per row (a cold compile, no persistent cache): the paper-like 
 (480 x 240 nodes) at eps = m h, and a 3D block of 48^3 nodes (110 k, as the plate's
 115 k) with the same glass, float32, no loads, a small random initial displacement.
 `compile_s` is the first call of `steps` steps less a steady call; the path says whether
-the step ran unrolled per half offset or as the scan over rows (`pdfrac_jax._rows`).
+the step's bond pass ran unrolled per half offset or as the scan over rows
+(`pdfrac_jax._rows`).
 """
 
 from .._child import run_child
@@ -44,10 +45,13 @@ for _ in range(3):
 steady = float(np.median(times))
 bonds = int(np.asarray(sim.lattice.intact0).sum())
 try:
-    from pdfrac_jax._rows import uses_rows
-    rows = uses_rows(sim.lattice)
-except ImportError:  # a version before the rows
-    rows = False
+    from pdfrac_jax._rows import step_on_rows as on_rows
+except ImportError:  # a version before the step's own threshold, or before the rows
+    try:
+        from pdfrac_jax._rows import uses_rows as on_rows
+    except ImportError:
+        on_rows = lambda lattice: False
+rows = on_rows(sim.lattice)
 print("RESULT " + json.dumps(dict(
     dim=dim, m=m, offsets=len(sim.lattice.offsets), nodes=sim.lattice.n_nodes, bonds=bonds,
     compile_s=first - steady, ms=1e3 * steady / steps, ns_per_bond=1e9 * steady / steps / bonds,
