@@ -1,8 +1,10 @@
 """The step's bond pass on stacks of offsets: above the seed's fused stencils (12 half
 offsets) and below the rows' (`_rows.step_on_rows`), the law, the force magnitudes and
 the released energies run on stacks of `_model.MADE_ONCE_GROUP` offsets, r made once
-(docs: Performance, "The step on stacks of offsets"). Same per-bond arithmetic as the
-per-offset pass; the sums run in the same order.
+(docs: Performance, "The step on stacks of offsets"). The per-bond formulas are the
+per-offset pass's and the sums run in its order, but XLA may round a product otherwise
+(a 2D m = 4 run came out identical; the reversible adjoint repeats the stacks' own
+expression to get the forward run's integers back).
 """
 
 import jax.numpy as jnp
@@ -28,9 +30,8 @@ def uses_groups(lattice) -> bool:
 
 def grouped_bond_update(sim, r, intact_ext, history_ext, protected):
     """`bond_update` above the fused stencils: the law, the magnitudes and the released
-    energies on stacks of offsets (`offset_groups`), r made once. Per offset, XLA
-    recomputed r in each of the law's, the force's and the energy's passes and compiled
-    a pass per offset (3D m = 3: 1.7x faster a step, compiling half as long)."""
+    energies on stacks of offsets (`offset_groups`), r made once (3D m = 3: about half
+    the time a step of the rows', compiling in about half the time)."""
     model, lattice = sim.model, sim.lattice
     law, potential = model.degradation, model.potential
     r_c = potential.critical_r
