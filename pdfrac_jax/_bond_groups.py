@@ -18,6 +18,7 @@ from ._model import (
     force_coefficients,
     offset_groups,
     pair_energy_weight,
+    stacked_once,
 )
 
 
@@ -35,9 +36,9 @@ def grouped_bond_update(sim, r, intact_ext, history_ext, protected):
     model, lattice = sim.model, sim.lattice
     law, potential = model.degradation, model.potential
     r_c = potential.critical_r
-    column = (-1,) + (1,) * lattice.dim
     groups = offset_groups(len(lattice.offsets))
-    r_groups = lax.optimization_barrier([jnp.stack(r[g]) for g in groups])
+    r_groups = stacked_once(r)
+    weights = pair_energy_weight(model, lattice).reshape(_column(lattice))
     intact, history, gammas, slopes, lost = [], [], [], [], []
     for g, r_g in zip(groups, r_groups, strict=True):
         hist_old = None if history_ext is None else history_ext[g]
@@ -51,8 +52,7 @@ def grouped_bond_update(sim, r, intact_ext, history_ext, protected):
         if sim.track_energy:
             energy, slope = potential.g_and_dg(r_g)
             gam_old = law.gamma(intact_ext[g], hist_old, r_c).astype(r_g.dtype)
-            w = pair_energy_weight(model, lattice)[g].reshape(column)
-            lost.append(w * (gam_old - gam) * energy)
+            lost.append(weights[g] * (gam_old - gam) * energy)
         else:
             slope = potential.dg(r_g)
         gammas.append(gam)
@@ -77,7 +77,7 @@ def grouped_step_force(sim, r, intact_ext, history_ext):
     law, potential = model.degradation, model.potential
     r_c = potential.critical_r
     groups = offset_groups(len(lattice.offsets))
-    r_groups = lax.optimization_barrier([jnp.stack(r[g]) for g in groups])
+    r_groups = stacked_once(r)
     gammas, slopes = [], []
     for g, r_g in zip(groups, r_groups, strict=True):
         hist = None if history_ext is None else history_ext[g]
@@ -86,32 +86,29 @@ def grouped_step_force(sim, r, intact_ext, history_ext):
     return grouped_force(model, lattice, r_groups, gammas, slopes)
 
 
-def group_magnitudes(model, lattice, group: slice, r, gamma, slope):
-    """`force_density`'s bond magnitudes for a stack of offsets `group` (r, gamma and
-    g'(r) stacked [n, *ext] on the extended domain): the same arithmetic per bond."""
-    column = (-1,) + (1,) * lattice.dim
-    coef = force_coefficients(model, lattice)[group].reshape(column)
-    mag = coef * gamma * slope
-    contact = contact_terms(model, lattice, True)
-    if contact is not None:
-        law, onset, in_body = contact
-        within = jnp.stack(in_body[group])
-        mag = mag + coef * law.slope(
-            model.potential, r, onset[group].reshape(column), gamma, within
-        )
-    return mag
+def _column(lattice) -> tuple[int, ...]:
+    """The shape that sets per-offset constants [n] against stacks [n, *ext]."""
+    return (-1,) + (1,) * lattice.dim
 
 
 def grouped_force(model, lattice, r_groups, gamma_groups, slope_groups):
     """The force from stacks of offsets (`offset_groups`: r, gamma and g'(r) on the
     extended domain, r made once): the grouped step's expression, which the reversible
-    adjoint repeats bit for bit (the per-offset expression rounds differently)."""
-    groups = offset_groups(len(lattice.offsets))
-    mags = lax.optimization_barrier(
-        [
-            group_magnitudes(model, lattice, g, r, gamma, slope)
-            for g, r, gamma, slope in zip(groups, r_groups, gamma_groups, slope_groups, strict=True)
-        ]
-    )
-    rows = [row for part in mags for row in part]
+    adjoint repeats bit for bit (the per-offset expression rounds differently). The
+    magnitudes per bond are `force_density`'s, contact's included."""
+    coef = force_coefficients(model, lattice).reshape(_column(lattice))
+    contact = contact_terms(model, lattice, True)
+    mags = []
+    for g, r, gamma, slope in zip(
+        offset_groups(len(lattice.offsets)), r_groups, gamma_groups, slope_groups, strict=True
+    ):
+        mag = coef[g] * gamma * slope
+        if contact is not None:
+            law, onset, in_body = contact
+            overlap = law.slope(
+                model.potential, r, onset.reshape(_column(lattice))[g], gamma, jnp.stack(in_body[g])
+            )
+            mag = mag + coef[g] * overlap
+        mags.append(mag)
+    rows = [row for part in lax.optimization_barrier(mags) for row in part]
     return bond_divergence(lattice, rows, tangent_once=model.degradation.tangent_once)

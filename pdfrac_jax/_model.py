@@ -135,15 +135,17 @@ def offset_groups(n_offsets: int) -> list[slice]:
     ]
 
 
-def made_once(arrays: list) -> list:
-    """Per-offset bond arrays computed once, behind a barrier, as stacks of
-    `MADE_ONCE_GROUP` offsets; returned as the list of their rows.
+def stacked_once(arrays: list) -> list:
+    """Per-offset bond arrays computed once, behind a barrier, as the stacks of
+    `offset_groups`. A stack of more offsets (46 in 3D at m = 3) was not fused with its
+    operands: XLA computed each offset apart and copied them into the stack (3.3 ms of a
+    34 ms step on 48^3 nodes)."""
+    return lax.optimization_barrier([jnp.stack(arrays[g]) for g in offset_groups(len(arrays))])
 
-    A stack of more offsets (46 in 3D at m = 3) was not fused with its operands: XLA
-    computed each offset apart and copied them into the stack (3.3 ms of a 34 ms step
-    on 48^3 nodes)."""
-    groups = [jnp.stack(arrays[g]) for g in offset_groups(len(arrays))]
-    return [row for group in lax.optimization_barrier(groups) for row in group]
+
+def made_once(arrays: list) -> list:
+    """`stacked_once`, returned as the list of the stacks' rows (one per offset)."""
+    return [row for group in stacked_once(arrays) for row in group]
 
 
 #: The most half offsets whose force magnitudes stay fused into the force's gathers: the

@@ -27,7 +27,7 @@ so the State keeps its [n_offsets, *grid] layout.
 `uses_rows` says which stencils take this path: from `ROW_MIN_OFFSETS` half offsets
 on. Below it the unrolled step is faster (2D m = 3: 2.2 ns a bond unrolled, 6-10 here);
 the seed's m = 3 is never touched. The step's bond pass has its own threshold,
-`step_on_rows`: unrolled on stacks of offsets (`_stepper._grouped_bond_update`) it is
+`step_on_rows`: unrolled on stacks of offsets (`_bond_groups.grouped_bond_update`) it is
 faster than here up to 2D m = 5 and 3D m = 3.
 """
 
@@ -42,7 +42,7 @@ from jax import lax
 ROW_MIN_OFFSETS = 25
 
 #: From this many half offsets on, the step's bond pass too (2D m >= 6, 3D m >= 4). Below
-#: it the step runs unrolled on stacks of offsets (`_stepper._grouped_bond_update`):
+#: it the step runs unrolled on stacks of offsets (`_bond_groups.grouped_bond_update`):
 #: against the rows 0.45-0.52x the time a step in 3D at m = 3 and 0.94x in 2D at m = 5,
 #: compiling in about half the time. The other passes (energies, frames) stay on rows
 #: from `ROW_MIN_OFFSETS`: unrolled they compiled 4x as long.

@@ -102,17 +102,17 @@ def test_reversal_is_exact_through_fracture_in_float32(model, n_steps):
 
 
 def _wide(precision, m=5):
-    """The small plate at m = 5: 34 half offsets, the step unrolled with its bond arrays
-    made once (m = 6: 54, the step as the scan over rows)."""
+    """The small plate at m = 5: 34 half offsets, the step unrolled on stacks of offsets
+    (m = 6: 54, the step as the scan over rows)."""
     data = pf.load_scene("small").to_dict()
     data["precision"], data["grid"]["horizon"] = precision, m * data["grid"]["spacing"]
     return pf.Scene.from_dict(data).build()
 
 
-@pytest.mark.parametrize("m, offsets", [(6, 54), (5, 34)], ids=["m = 6, rows", "m = 5, unrolled"])
+@pytest.mark.parametrize("m, offsets", [(6, 54), (5, 34)], ids=["m = 6, rows", "m = 5, on stacks"])
 def test_reversal_is_exact_with_a_wide_stencil(m, offsets):
     # The backward pass reads the force by the step's own expression (the rows' pass, or
-    # the magnitudes made once as the step makes them): with another one it missed the
+    # the stacks' magnitudes as the step makes them): with another one it missed the
     # forward states by 3.6e-2 of the largest |u| over 400 steps (m = 5, on rows then).
     setup = _wide("float32", m)
     assert len(setup.simulation.lattice.offsets) == offsets

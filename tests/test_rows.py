@@ -160,9 +160,7 @@ def _check_step_force(lat):
     )
 
 
-@pytest.mark.parametrize(
-    "m, offsets", [(5, 34), (6, 54)], ids=["m = 5, unrolled, made once", "m = 6, rows"]
-)
+@pytest.mark.parametrize("m, offsets", [(5, 34), (6, 54)], ids=["m = 5, on stacks", "m = 6, rows"])
 def test_large_stencil_step_matches_the_numpy_baseline_through_breaking(m, offsets):
     d = paper_like_scene(60, 30, "float64").to_dict()
     d["grid"]["horizon"] = m * 2e-3
