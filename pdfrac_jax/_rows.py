@@ -28,7 +28,7 @@ so the State keeps its [n_offsets, *grid] layout.
 on. Below it the unrolled step is faster (2D m = 3: 2.2 ns a bond unrolled, 6-10 here);
 the seed's m = 3 is never touched. The step's bond pass has its own threshold,
 `step_on_rows`: unrolled on stacks of offsets (`_bond_groups.grouped_bond_update`) it is
-faster than here up to 2D m = 5 and 3D m = 3.
+faster than here up to 2D m = 5 and 3D m = 4.
 """
 
 import functools
@@ -41,12 +41,17 @@ from jax import lax
 #: From this many half offsets on, the rows (2D m >= 5, 3D m >= 3; 2D m = 4 has 22).
 ROW_MIN_OFFSETS = 25
 
-#: From this many half offsets on, the step's bond pass too (2D m >= 6, 3D m >= 4). Below
-#: it the step runs unrolled on stacks of offsets (`_bond_groups.grouped_bond_update`):
-#: against the rows 0.45-0.52x the time a step in 3D at m = 3 and 0.94x in 2D at m = 5,
-#: compiling in about half the time. The other passes (energies, frames) stay on rows
-#: from `ROW_MIN_OFFSETS`: unrolled they compiled 4x as long.
-STEP_ROW_MIN_OFFSETS = 50
+#: From this many half offsets on, per dimension, the step's bond pass too: 2D m >= 6,
+#: 3D m >= 4.2 (152; 3D m = 4 has 125). Below it the step runs unrolled on stacks of
+#: offsets (`_bond_groups.grouped_bond_update`). Against the rows a step took 0.45-0.52x
+#: the time at 3D m = 3 (48^3 and 100^3 nodes) and 0.66-0.78x at m = 4 (a 40^3 run),
+#: compiling in 6.0-7.1 s against 8.2-8.9 s. At 3D m = 5 (242) the stacks were no
+#: faster (1.05-1.17x on 40^3) and compiled about as long, with 1.8x the temporaries.
+#: In 2D they gain less beyond m = 5 (paper grid: 0.89x at m = 6, 0.96x at m = 10) and
+#: compile longer (5.6 against 3.6 s at m = 10) with 3.3x the temporaries. The other
+#: passes (energies, frames) stay on rows from `ROW_MIN_OFFSETS`: unrolled they compiled
+#: 4x as long.
+STEP_ROW_MIN_OFFSETS = {2: 50, 3: 150}
 
 #: The step's bond pass also stays on rows where the grid's last axis, halo included,
 #: is this short or shorter: there the unrolled step compiled 2-3x as long as on rows
@@ -64,7 +69,7 @@ def uses_rows(lattice) -> bool:
 def step_on_rows(lattice) -> bool:
     """Whether the step's bond pass (and the force that must match it bit for bit: the
     reversible adjoint's) runs as the scan over rows."""
-    if len(lattice.offsets) >= STEP_ROW_MIN_OFFSETS:
+    if len(lattice.offsets) >= STEP_ROW_MIN_OFFSETS[lattice.dim]:
         return True
     short = lattice.shape[-1] + 2 * lattice.halo <= STEP_ROW_MAX_LAST_AXIS
     return uses_rows(lattice) and short

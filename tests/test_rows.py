@@ -32,7 +32,7 @@ def _block(m):
 LATTICES = {
     "2D m = 5, holed": lambda: _holed_plate(5.0),
     "3D m = 3, notched": lambda: _block(3.0),
-    "3D m = 4, notched": lambda: _block(4.0),  # the step on rows too (125 half offsets)
+    "3D m = 4, notched": lambda: _block(4.0),  # thin (16 nodes with the halo): step on rows
 }
 
 
@@ -110,21 +110,29 @@ def test_rows_step_force_with_contact_and_no_fail(name):
     _check_step_force(LATTICES[name]())
 
 
-def test_grouped_3d_step_force_with_contact_and_no_fail():
-    """3D m = 3 with a last axis of 16 nodes (20 with the halo): the step's bond pass
-    unrolled on stacks of offsets, not on rows (the thin blocks above take the rows)."""
+@pytest.mark.parametrize(
+    "m, offsets",
+    [(3, 46), pytest.param(4, 125, marks=pytest.mark.slow)],  # slow: 22 s of the default run
+    ids=["m = 3", "m = 4"],
+)
+def test_grouped_3d_step_force_with_contact_and_no_fail(m, offsets):
+    """3D m = 3 and 4 with a last axis of 16 nodes (20 and 24 with the halo): the step's
+    bond pass unrolled on stacks of offsets, not on rows (the thin blocks above take the
+    rows); the no-fail corner at the grid's high end, where the region's bond box reaches
+    into the halo."""
     body = pf.ShapeDifference(
         pf.Rectangle((0, 0, 0), (0.02, 0.016, 0.032)),
         pf.Rectangle((0, 0, 0), (0.008, 0.006, 0.032)),
     )
-    lat = pf.build_lattice(body, 2e-3, 3 * 2e-3, dtype=jnp.float64)
-    assert lat.shape[-1] == 16 and len(lat.offsets) == 46
-    _check_step_force(lat)
+    lat = pf.build_lattice(body, 2e-3, m * 2e-3, dtype=jnp.float64)
+    assert lat.shape[-1] == 16 and len(lat.offsets) == offsets
+    _check_step_force(lat, corner=slice(-6, None))
 
 
-def _check_step_force(lat):
+def _check_step_force(lat, corner=slice(0, 6)):
     """The step's bond pass: its force (a' rho from a state at rest) against the lists'
-    force with contact; bonds stretched past breaking survive on a no-fail region only."""
+    force with contact; bonds stretched past breaking survive on a no-fail region only
+    (the nodes of `corner` along every axis)."""
     model = glass_model()
     model = pf.Model(
         model.potential,
@@ -132,17 +140,17 @@ def _check_step_force(lat):
         contact=pf.PenaltyContact(jnp.asarray(2e-3), jnp.asarray(1.0)),
     )
     sim = simulation(lat, model)
-    corner = np.zeros(lat.shape, bool)
-    corner[(slice(0, 6),) * lat.dim] = True
+    region = np.zeros(lat.shape, bool)
+    region[(corner,) * lat.dim] = True
     sim = pf.Simulation(
-        model, lat, (), sim.dt, no_fail=pf.NoFailRegion(corner & np.asarray(lat.material))
+        model, lat, (), sim.dt, no_fail=pf.NoFailRegion(region & np.asarray(lat.material))
     )
     u = random_field(lat, 4e-4, seed=5)  # large enough to break bonds and touch pairs
     st = pf.initial_state(sim, u)
     zero = jnp.zeros_like(u)  # at rest, so that the step's u' is u
     start = eqx.tree_at(lambda s: (s.intact, s.v, s.a), st, (lat.intact0, zero, zero))
     new = pf.step(sim, start)
-    protected = pf.physics.protected_bonds(lat, corner & np.asarray(lat.material))
+    protected = pf.physics.protected_bonds(lat, region & np.asarray(lat.material))
     r = bond_r(lat, u)
     rc = model.potential.critical_r
     expected = jnp.stack(

@@ -52,7 +52,7 @@ for precision, counts in plan["grid"]:
                       for k in ("damage", "W", "Z"))
         out[f"grid {precision} {n}"] = dict(same=same, energy_rel=rel, derived_rel=derived,
                                             broken=int((~np.asarray(ref.state.intact)).sum()))
-if plan["wide"]:  # m = 5: the step as a scan over rows of offsets
+if plan["wide"]:  # m = 5: the step on stacks of offsets, the other passes on rows
     d = load_scene("small").to_dict()
     d["precision"], d["grid"]["horizon"] = "float64", 5 * d["grid"]["spacing"]
     d["time"]["end"] = 60e-6
@@ -62,22 +62,23 @@ if plan["wide"]:  # m = 5: the step as a scan over rows of offsets
         sol = pf.solve(setup, devices=n)
         out[f"wide {n}"] = dict(same=same_state(sol, ref), broken=broken(ref, setup),
                                 offsets=len(setup.simulation.lattice.offsets))
-if plan["block"]:  # 3D, m = 3 (46 half offsets on rows): split along x
+for thick in plan["block"]:  # 3D, m = 3 (46 half offsets), split along x
+    z = 0.024 if thick == "stacks" else 0.008  # 12 nodes: the stacks' step; 4: the rows'
     d = load_scene("notched_block").to_dict()
-    d["precision"], d["body"]["upper"] = "float64", [0.048, 0.04, 0.008]
-    d["precrack"][0].update(lower=[0.0, 0.02, 0.0], upper=[0.016, 0.02, 0.008])
-    d["load"][0]["region"].update(lower=[0.0, 0.034, 0.0], upper=[0.048, 0.04, 0.008])
-    d["load"][1]["region"].update(upper=[0.048, 0.006, 0.008])
+    d["precision"], d["body"]["upper"] = "float64", [0.048, 0.04, z]
+    d["precrack"][0].update(lower=[0.0, 0.02, 0.0], upper=[0.016, 0.02, z])
+    d["load"][0]["region"].update(lower=[0.0, 0.034, 0.0], upper=[0.048, 0.04, z])
+    d["load"][1]["region"].update(upper=[0.048, 0.006, z])
     for load in d["load"]:
         load["force"][1] *= 1.4
     d["time"]["end"] = 40e-6
     setup = pf.Scene.from_dict(d).build()
     ref = pf.solve(setup)
-    for n in plan["block"]:
+    for n in plan["block"][thick]:
         sol = pf.solve(setup, devices=n)
         same = same_state(sol, ref)
         same["u frames"] = bool(np.array_equal(sol.fields["u"], ref.fields["u"]))
-        out[f"block {n}"] = dict(same=same, broken=broken(ref, setup))
+        out[f"block {thick} {n}"] = dict(same=same, broken=broken(ref, setup))
 held = pf.Scene.from_toml("held_plate.toml").build()  # motions, traction, no-fail
 ref = pf.solve(held)
 for n in plan["held"]:
@@ -116,7 +117,7 @@ FULL = {
     "held": [2, 4],
     "sweep": [2, 4],
     "wide": [2, 4],
-    "block": [2, 4],
+    "block": {"rows": [2, 4], "stacks": [2, 4]},
 }
 
 
@@ -166,16 +167,19 @@ def test_held_pushed_plate_split_along_x_is_bit_identical(full_result, n):
 @pytest.mark.slow
 @pytest.mark.parametrize("n", [2, 4])
 def test_wide_stencil_split_along_x_is_bit_identical(full_result, n):
-    """m = 5 (34 half offsets, the scan over rows): its halo of 3 p exchanged too."""
+    """m = 5 (34 half offsets: the step on stacks, the energies on rows): its halo of 3 p
+    exchanged too."""
     r = full_result[f"wide {n}"]
     assert r["offsets"] == 34 and r["broken"] > 100 and all(r["same"].values()), r
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("n", [2, 4])
-def test_3d_block_split_along_x_is_bit_identical(full_result, n):
-    """A fracturing 3D block (24 x 20 x 4 nodes, m = 3): slabs of 12 and 6 x-layers."""
-    r = full_result[f"block {n}"]
+@pytest.mark.parametrize("path", ["rows", "stacks"])
+def test_3d_block_split_along_x_is_bit_identical(full_result, path, n):
+    """A fracturing 3D block (24 x 20 x 4 or 12 nodes, m = 3): slabs of 12 and 6
+    x-layers. The thin block's step runs on rows, the thick one's on stacks of offsets."""
+    r = full_result[f"block {path} {n}"]
     assert r["broken"] > 100 and all(r["same"].values()), r
 
 
