@@ -108,6 +108,7 @@ def _cmd_calibrate(args) -> int:
 def _cmd_bench(args) -> int:
     from .bench import (
         bench,
+        bench_bond_counts,
         bench_chunks,
         bench_gradient,
         bench_memory,
@@ -119,6 +120,9 @@ def _cmd_bench(args) -> int:
 
     if args.stencil:
         bench_stencil(steps=args.steps if args.steps != 50 else 10)
+        return 0
+    if args.bond_counts:
+        bench_bond_counts(rounds=args.repeats if args.repeats != 5 else 3)
         return 0
     if args.scale:
         bench_scale()
@@ -275,6 +279,11 @@ def main(argv=None) -> int:
         "--stencil",
         action="store_true",
         help="instead: compile time and ms/step as the horizon grows (2D m = 3..10, 3D m = 2..5)",
+    )
+    p.add_argument(
+        "--bond-counts",
+        action="store_true",
+        help="instead: ns a bond of 2D and 3D grids of equal bond counts (m = 3), alternated",
     )
     p.add_argument(
         "--scale",

@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 
 import pdfrac_jax as pf
-from pdfrac_jax.bench import NumpyStepper, bench_stencil, measure_step, paper_like_scene
+from pdfrac_jax.bench import (
+    NumpyStepper,
+    bench_bond_counts,
+    bench_stencil,
+    measure_step,
+    paper_like_scene,
+)
 
 
 def test_numpy_baseline_matches_the_solver_over_steps():
@@ -79,3 +85,14 @@ def test_stencil_bench_row():
     # 34 half offsets: the step on stacks of offsets (rows from 50; the energies from 25)
     assert row["offsets"] == 34 and not row["rows"] and row["nodes"] == 480 * 240
     assert row["compile_s"] > 0 and row["ms"] > 0 and row["ns_per_bond"] > 0
+
+
+def test_bond_count_bench_pairs_a_2d_and_a_3d_grid():
+    import io
+
+    stream = io.StringIO()
+    (row,) = bench_bond_counts(pairs=(((40, 20), (8, 8, 8)),), rounds=1, steps=2, stream=stream)
+    two, three = row["bonds"]
+    assert 0.8 * 40 * 20 * 12 < two < 40 * 20 * 12 and 0.5 * 8**3 * 46 < three < 8**3 * 46
+    assert row["ratio"] == row["ns_per_bond"][1] / row["ns_per_bond"][0] > 0
+    assert "3D / 2D" in stream.getvalue().splitlines()[-1]

@@ -12,6 +12,7 @@ from ._gradient import bench_gradient as bench_gradient
 from ._memory import bench_memory as bench_memory
 from ._paper_run import bench_paper_run as bench_paper_run
 from ._scale import bench_scale as bench_scale
+from ._stencil import bench_bond_counts as bench_bond_counts
 from ._stencil import bench_stencil as bench_stencil
 from ._step import GRIDS as GRIDS
 from ._step import NumpyStepper as NumpyStepper

@@ -6,7 +6,12 @@ One child process per row (a cold compile, no persistent cache): the paper-like 
 `compile_s` is the first call of `steps` steps less a steady call; the path says whether
 the step's bond pass ran unrolled per half offset or as the scan over rows
 (`pdfrac_jax._rows`).
+
+`pdfrac bench --bond-counts`: a 2D and a 3D grid of about the same number of bonds, m = 3,
+in alternation (the same child, one grid each), and the 3D bond's cost over the 2D's.
 """
+
+import statistics
 
 from .._child import run_child
 
@@ -16,15 +21,15 @@ import jax, jax.numpy as jnp, numpy as np
 import pdfrac_jax as pf
 from pdfrac_jax.bench import paper_like_scene
 dim, m, steps = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
+shape = tuple(int(n) for n in sys.argv[4].split("x")) if len(sys.argv) > 4 else None
 h = 2e-3
 if dim == 2:
-    d = paper_like_scene(480, 240, "float32").to_dict()
+    d = paper_like_scene(*(shape or (480, 240)), "float32").to_dict()
     d["grid"]["horizon"] = m * h
     d["time"].pop("dt")
     sim = pf.Scene.from_dict(d).build().simulation
 else:
-    n = 48
-    lattice = pf.Lattice.create(np.ones((n,) * 3, bool), h, m * h, dtype=jnp.float32)
+    lattice = pf.Lattice.create(np.ones(shape or (48,) * 3, bool), h, m * h, dtype=jnp.float32)
     J = pf.LinearInfluence()
     C = float(pf.calibrate.bond_energy_for(135.0, J, 3))  # glass: Gc 135 J/m^2, E 72 GPa
     beta = float(pf.calibrate.bond_stiffness_for(72e9 / 2.5, J, 3)) / (2 * C)
@@ -81,5 +86,53 @@ def bench_stencil(cases=CASES + CASES_3D_LARGE, steps=10, stream=None) -> list[d
         out(
             f"{dim:3d} {m:5.1f} {row['offsets']:7d} {row['nodes']:8d} {path:>8s} "
             f"{row['compile_s']:9.2f} {row['ms']:9.2f} {row['ns_per_bond']:8.2f}"
+        )
+    return rows
+
+
+#: (2D grid, 3D grid) of about equal bond counts at m = 3: 1.37 M, 4.77 M and 44 M bonds.
+BOND_COUNT_PAIRS = (
+    ((480, 240), (32, 32, 32)),
+    ((894, 447), (48, 48, 48)),
+    ((2720, 1360), (100,) * 3),
+)
+
+
+def bench_bond_counts(pairs=BOND_COUNT_PAIRS, m=3.0, rounds=3, steps=20, stream=None) -> list:
+    """Per pair of grids: ns a bond in 2D and 3D (medians) and the 3D / 2D ratio, the
+    median of the rounds' ratios (each round runs the 2D grid, then the 3D one)."""
+
+    def out(line):
+        print(line, file=stream, flush=True)
+
+    runs = {k: [] for k in range(len(pairs))}
+    for i in range(rounds):
+        for k, grids in enumerate(pairs):
+            two, three = (
+                run_child(_CHILD, (len(g), m, steps, "x".join(map(str, g))), what=f"{g} m = {m}")
+                for g in grids
+            )
+            runs[k].append((two, three))
+            out(
+                f"round {i}: {'x'.join(map(str, grids[0]))} {two['bonds'] / 1e6:.2f} M bonds "
+                f"{two['ns_per_bond']:.2f} ns | {'x'.join(map(str, grids[1]))} "
+                f"{three['bonds'] / 1e6:.2f} M {three['ns_per_bond']:.2f} ns"
+            )
+    med = statistics.median
+    rows = []
+    for k, grids in enumerate(pairs):
+        ratios = [b["ns_per_bond"] / a["ns_per_bond"] for a, b in runs[k]]
+        row = dict(
+            grids=grids,
+            bonds=(runs[k][0][0]["bonds"], runs[k][0][1]["bonds"]),
+            ns_per_bond=tuple(med(r[j]["ns_per_bond"] for r in runs[k]) for j in (0, 1)),
+            ratio=med(ratios),
+            ratios=ratios,
+        )
+        rows.append(row)
+        out(
+            f"{row['bonds'][0] / 1e6:.2f} M bonds: 2D {row['ns_per_bond'][0]:.2f} ns, 3D "
+            f"{row['ns_per_bond'][1]:.2f} ns a bond; 3D / 2D {row['ratio']:.2f} (median of "
+            f"{rounds} rounds, {min(ratios):.2f}-{max(ratios):.2f})"
         )
     return rows
