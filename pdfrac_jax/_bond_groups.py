@@ -82,7 +82,7 @@ def grouped_step_force(sim, r, intact_ext, history_ext):
     for g, r_g in zip(groups, r_groups, strict=True):
         hist = None if history_ext is None else history_ext[g]
         gammas.append(law.gamma(intact_ext[g], hist, r_c).astype(r_g.dtype))
-        slopes.append(potential.g_and_dg(r_g)[1] if sim.track_energy else potential.dg(r_g))
+        slopes.append(potential.stepped_dg(r_g, with_energy=sim.track_energy))
     return grouped_force(model, lattice, r_groups, gammas, slopes)
 
 

@@ -95,7 +95,10 @@ def stepped_force(sim, u, intact, history):
     bit for bit: the same per-bond expression and slope function (the reversible
     adjoint's fixed-point reversal needs the forward run's integers back)."""
     potential = sim.model.potential
-    slope = (lambda r: potential.g_and_dg(r)[1]) if sim.track_energy else potential.dg
+
+    def slope(r):
+        return potential.stepped_dg(r, with_energy=sim.track_energy)
+
     return internal_force(sim.model, sim.lattice, u, intact, history, slope=slope)
 
 

@@ -147,10 +147,7 @@ def reverse_bond_pass(
             # differs in the last bits, and the fixed-point reversal needs the same
             # integers).
             gam = law.gamma(intact_ext[k], None if hist_ext is None else hist_ext[k], r_c)
-            if sim.track_energy:
-                slope = sim.model.potential.g_and_dg(r[k])[1]
-            else:
-                slope = sim.model.potential.dg(r[k])
+            slope = sim.model.potential.stepped_dg(r[k], with_energy=sim.track_energy)
             mags.append(coef[k] * gam.astype(u.dtype) * slope)
         cot_r.append(r_bar / sqrt_L[k])
         if h_bar is not None:

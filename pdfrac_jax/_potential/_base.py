@@ -45,6 +45,12 @@ class AbstractPotential(eqx.Module):
         """(g(r), g'(r)); potentials that can share work between the two override this."""
         return self.g(r), self.dg(r)
 
+    def stepped_dg(self, r, *, with_energy: bool):
+        """g'(r) as the step computes it: from `g_and_dg` where the step also needs g (it
+        tracks energy), else from `dg`. A force that must give the step's bit for bit
+        (the reversible adjoint's) reads its slope through this: the two round apart."""
+        return self.g_and_dg(r)[1] if with_energy else self.dg(r)
+
     @property
     @abc.abstractmethod
     def critical_r(self) -> Float[Array, ""]:
