@@ -105,27 +105,28 @@ def bench_bond_counts(pairs=BOND_COUNT_PAIRS, m=3.0, rounds=3, steps=20, stream=
     def out(line):
         print(line, file=stream, flush=True)
 
-    runs = {k: [] for k in range(len(pairs))}
+    runs = [[] for _ in pairs]  # per pair, per round: (2D child's row, 3D child's row)
     for i in range(rounds):
-        for k, grids in enumerate(pairs):
+        for grids, pair_runs in zip(pairs, runs, strict=True):
+            names = ["x".join(map(str, g)) for g in grids]
             two, three = (
-                run_child(_CHILD, (len(g), m, steps, "x".join(map(str, g))), what=f"{g} m = {m}")
-                for g in grids
+                run_child(_CHILD, (len(g), m, steps, name), what=f"{name} m = {m}")
+                for g, name in zip(grids, names, strict=True)
             )
-            runs[k].append((two, three))
+            pair_runs.append((two, three))
             out(
-                f"round {i}: {'x'.join(map(str, grids[0]))} {two['bonds'] / 1e6:.2f} M bonds "
-                f"{two['ns_per_bond']:.2f} ns | {'x'.join(map(str, grids[1]))} "
+                f"round {i}: {names[0]} {two['bonds'] / 1e6:.2f} M bonds "
+                f"{two['ns_per_bond']:.2f} ns | {names[1]} "
                 f"{three['bonds'] / 1e6:.2f} M {three['ns_per_bond']:.2f} ns"
             )
     med = statistics.median
     rows = []
-    for k, grids in enumerate(pairs):
-        ratios = [b["ns_per_bond"] / a["ns_per_bond"] for a, b in runs[k]]
+    for grids, pair_runs in zip(pairs, runs, strict=True):
+        ratios = [b["ns_per_bond"] / a["ns_per_bond"] for a, b in pair_runs]
         row = dict(
             grids=grids,
-            bonds=(runs[k][0][0]["bonds"], runs[k][0][1]["bonds"]),
-            ns_per_bond=tuple(med(r[j]["ns_per_bond"] for r in runs[k]) for j in (0, 1)),
+            bonds=tuple(r["bonds"] for r in pair_runs[0]),
+            ns_per_bond=tuple(med(r[j]["ns_per_bond"] for r in pair_runs) for j in (0, 1)),
             ratio=med(ratios),
             ratios=ratios,
         )
