@@ -42,6 +42,20 @@ def plate(nx, ny, h=2e-3, m=3, precracks=(), dtype=jnp.float64, body=None):
     return pf.build_lattice(body, h, m * h, precracks, dtype=dtype)
 
 
+def small_notched_block(thickness, horizon_ratio=3.0) -> dict:
+    """`notched_block` cut to 24 x 20 x (thickness / 2 mm) nodes, its notch and pulled
+    bands with it, the pull 1.4x: bonds break within 40 us (a scene dict)."""
+    d = pf.load_scene("notched_block").to_dict()
+    d["body"]["upper"] = [0.048, 0.04, thickness]
+    d["grid"]["horizon"] = horizon_ratio * d["grid"]["spacing"]
+    d["precrack"][0].update(lower=[0.0, 0.02, 0.0], upper=[0.016, 0.02, thickness])
+    d["load"][0]["region"].update(lower=[0.0, 0.034, 0.0], upper=[0.048, 0.04, thickness])
+    d["load"][1]["region"].update(upper=[0.048, 0.006, thickness])
+    for load in d["load"]:
+        load["force"][1] *= 1.4
+    return d
+
+
 def simulation(lattice, model, dt=None, loads=(), track_energy=True):
     dt = float(pf.stable_time_step(model, lattice)) * 0.9 if dt is None else dt
     return pf.Simulation(

@@ -13,6 +13,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import small_notched_block
 
 import pdfrac_jax as pf
 from pdfrac_jax.analysis import reversal_error
@@ -120,24 +121,11 @@ def test_reversal_is_exact_with_a_wide_stencil(m, offsets):
     assert float(jnp.max(difference)) == 0.0
 
 
-def _block(m):
-    """A notched 3D block, 24 x 20 x 12 nodes (18 + 2 m with the halo along its last
-    axis): the step on stacks of offsets at m = 3 (46 half offsets) and m = 4 (125)."""
-    data = pf.load_scene("notched_block").to_dict()
-    data["body"]["upper"] = [0.048, 0.04, 0.024]
-    data["grid"]["horizon"] = m * data["grid"]["spacing"]
-    data["precrack"][0].update(lower=[0.0, 0.02, 0.0], upper=[0.016, 0.02, 0.024])
-    data["load"][0]["region"].update(lower=[0.0, 0.034, 0.0], upper=[0.048, 0.04, 0.024])
-    data["load"][1]["region"].update(upper=[0.048, 0.006, 0.024])
-    for load in data["load"]:
-        load["force"][1] *= 1.4
-    return pf.Scene.from_dict(data).build()
-
-
 @pytest.mark.slow  # verification tier
 @pytest.mark.parametrize("m, offsets", [(3, 46), (4, 125)], ids=["m = 3", "m = 4"])
 def test_reversal_is_exact_through_fracture_in_3d(m, offsets):
-    setup = _block(m)
+    # 24 x 20 x 12 nodes (18 + 2 m with the halo along the last axis): on stacks of offsets
+    setup = pf.Scene.from_dict(small_notched_block(0.024, m)).build()
     assert len(setup.simulation.lattice.offsets) == offsets
     steps, difference = reversal_error(setup, 300, 100)
     assert float(jnp.max(difference)) == 0.0

@@ -19,6 +19,7 @@ jax.config.update("jax_enable_x64", True)
 import numpy as np
 import pdfrac_jax as pf
 from pdfrac_jax.scene import load_scene
+from helpers import small_notched_block
 
 out = {"devices": jax.device_count()}
 
@@ -64,14 +65,8 @@ if plan["wide"]:  # m = 5: the step on stacks of offsets, the other passes on ro
                                 offsets=len(setup.simulation.lattice.offsets))
 for thick in plan["block"]:  # 3D, m = 3 (46 half offsets), split along x
     z = 0.024 if thick == "stacks" else 0.008  # 12 nodes: the stacks' step; 4: the rows'
-    d = load_scene("notched_block").to_dict()
-    d["precision"], d["body"]["upper"] = "float64", [0.048, 0.04, z]
-    d["precrack"][0].update(lower=[0.0, 0.02, 0.0], upper=[0.016, 0.02, z])
-    d["load"][0]["region"].update(lower=[0.0, 0.034, 0.0], upper=[0.048, 0.04, z])
-    d["load"][1]["region"].update(upper=[0.048, 0.006, z])
-    for load in d["load"]:
-        load["force"][1] *= 1.4
-    d["time"]["end"] = 40e-6
+    d = small_notched_block(z)
+    d["precision"], d["time"]["end"] = "float64", 40e-6
     setup = pf.Scene.from_dict(d).build()
     ref = pf.solve(setup)
     for n in plan["block"][thick]:
