@@ -3,26 +3,25 @@
 Unrolled per half offset (`_model`, `_stepper`), the step's program grows with the stencil:
 compiling took 1.2 / 5.3 / 24.5 s at m = 3 / 6 / 10 on the small plate, and XLA's fused
 kernels slowed from 2.2 to 14 and 34 ns a bond (m = 3 / 6 / 10, paper grid, float32).
-Here the half offsets o = (a, s) are laid out in rows of equal first component a, each row
-holding the same slots s (the trailing components that occur anywhere in the stencil; a
-slot absent from a row is a dummy bond that carries nothing). A `lax.scan` runs over the
-rows a = R, ..., 0 and unrolls only the slots. Every read in it is a static slice:
+Here the half offsets o = (key, s) are laid out in rows of equal key, the offset's first
+component a (or, in 3D past `KEY_MAX_SLOTS`, its first two (a, b)), each row holding the
+same slots s (the remaining components that occur anywhere in the stencil; a slot absent
+from a row is a dummy bond that carries nothing). A `lax.scan` runs over the rows (a from
+R down) and unrolls only the slots:
 
-- a node field's far ends f(x + (a, s)) come from a carried copy of f shifted by one node
-  along x per row (the copy spans R more nodes along x, so the shift loses nothing);
-- a bond's share at its far end, b(x - (a, s)), is summed over the row's slots by static
-  shifts of the trailing axes and carried down the rows with the same one-node shift
-  (Horner's scheme: after the last row the carry holds sum_a shift^a T_a).
+- a node field's far ends f(x + (key, s)) are a static slice per slot of the row's window
+  of the padded field (a dynamic slice at the key, made by the row before and carried);
+- a bond's share at its far end, b(x - (key, s)), is summed over the row's slots by static
+  shifts of the slot axes and added to the node fields through a window at -key.
 
-Bonds live on the *row domain*: the grid grown by p = halo along x, by 2p along the last
-axis (the far shares' carry spans the extended domain there, and a slot's shift reads up
-to p beyond it) and by p along the middle axis of 3D (the carry spans only the grid
-there). On the middle axis the 2p of before computed 1.1x the bonds, and the 100 x 50 x
-10 block's step ran 1.3x as long (results the same bit for bit; 2D has no middle axis
-and compiles the same program). Spanning only the grid on the last axis too was tried:
-1.14x slower on that block (its last axis then 16 long, against 22). The per-bond state
-is laid out in the rows (a gather) on the way in and back in offset order on the way out,
-so the State keeps its [n_offsets, *grid] layout.
+Bonds live on the *row domain*: x >= -p (p = halo) on every axis, below the grid's end
+along x (a >= 0: a bond there reaches no node of the grid) and up to p beyond it on the
+trailing axes, the last axis rounded up to whole vectors (`LAST_AXIS_MULTIPLE`). The
+per-bond state is laid out in the rows (a gather) on the way in and back in offset order
+on the way out, so the State keeps its [n_offsets, *grid] layout. The sums run in the
+same order whatever the domain, so 2D and 3D keyed by a give the same bits as the
+earlier scheme (a carried copy shifted one node per row); keyed by (a, b), the far
+shares are summed per (a, b) row, not per a, and move by rounding.
 
 `uses_rows` says which stencils take this path: from `ROW_MIN_OFFSETS` half offsets
 on. Below it the unrolled step is faster (2D m = 3: 2.2 ns a bond unrolled, 6-10 here);
@@ -41,12 +40,25 @@ from jax import lax
 #: From this many half offsets on, the rows (2D m >= 5, 3D m >= 3; 2D m = 4 has 22).
 ROW_MIN_OFFSETS = 25
 
+#: A row is keyed by the offset's first component while the others take this many slots
+#: or fewer (2D always; 3D m = 3 and 4: 23 and 45 slots); beyond it, in 3D, by its
+#: first two, the slots then being the last component's values (3D m = 5: 9 slots
+#: unrolled where they would be 69; compiling the step 3.0 s against 13.9 s, a step
+#: 0.5x as long). At 3D m = 4 the (a, b) key compiled faster but stepped 1.3-1.5x
+#: slower (a thin block on rows) and ran its frames 2.6-5x as long.
+KEY_MAX_SLOTS = 50
+
+#: The row domain's last axis is a multiple of this (8 floats, an AVX vector): 14 long
+#: on a 10-node-thick block, the bonds' kernels took 2.7-3x as long per bond as at 16.
+LAST_AXIS_MULTIPLE = 8
+
 #: From this many half offsets on, per dimension, the step's bond pass too: 2D m >= 6,
 #: 3D m >= 4.2 (152; 3D m = 4 has 125). Below it the step runs unrolled on stacks of
 #: offsets (`_bond_groups.grouped_bond_update`). Against the rows a step took 0.45-0.52x
 #: the time at 3D m = 3 (48^3 and 100^3 nodes) and 0.66-0.78x at m = 4 (a 40^3 run),
 #: compiling in 6.0-7.1 s against 8.2-8.9 s. At 3D m = 5 (242) the stacks were no
-#: faster (1.05-1.17x on 40^3) and compiled about as long, with 1.8x the temporaries.
+#: faster than rows keyed by a (1.05-1.17x on 40^3), with 1.8x the temporaries; keyed
+#: by (a, b), the rows step in half that time (docs: Performance).
 #: In 2D they gain less beyond m = 5 (paper grid: 0.89x at m = 6, 0.96x at m = 10) and
 #: compile longer (5.6 against 3.6 s at m = 10) with 3.3x the temporaries. The other
 #: passes (energies, frames) stay on rows from `ROW_MIN_OFFSETS`: unrolled they compiled
@@ -76,11 +88,14 @@ def step_on_rows(lattice) -> bool:
 
 
 class RowPlan(NamedTuple):
-    """The stencil laid out in rows: row a (0..reach) holds the slots; `index[a, j]` is
-    the offset (a, slots[j]) or n_offsets where the stencil lacks it; `flat[k]` is offset
-    k's place in the rows read top down (row reach first, as the scan runs)."""
+    """The stencil laid out in rows: a row holds the offsets o that share their first
+    components, `keys[i]` (a row's key: (a,), or (a, b) in 3D past `KEY_MAX_SLOTS`; in
+    the scan's order, a from the largest down, b up), and the slots are the remaining
+    components that occur anywhere (`slots`, ascending). `index[i, j]` is the offset
+    keys[i] + slots[j] or n_offsets where the stencil lacks it; `flat[k]` is offset k's
+    place in the rows read in order."""
 
-    reach: int
+    keys: tuple[tuple[int, ...], ...]
     slots: tuple[tuple[int, ...], ...]
     index: np.ndarray
     flat: np.ndarray
@@ -88,32 +103,36 @@ class RowPlan(NamedTuple):
 
 @functools.lru_cache(maxsize=16)
 def row_plan(offsets: tuple[tuple[int, ...], ...]) -> RowPlan:
-    reach = max(o[0] for o in offsets)
-    slots = tuple(sorted({o[1:] for o in offsets}))
+    key_length = 1
+    if len({o[1:] for o in offsets}) > KEY_MAX_SLOTS:
+        key_length = len(offsets[0]) - 1
+    keys = tuple(sorted({o[:key_length] for o in offsets}, key=lambda k: (-k[0],) + k[1:]))
+    slots = tuple(sorted({o[key_length:] for o in offsets}))
+    row_of = {k: i for i, k in enumerate(keys)}
     slot_of = {s: j for j, s in enumerate(slots)}
     n = len(offsets)
-    index = np.full((reach + 1, len(slots)), n, dtype=np.int32)
+    index = np.full((len(keys), len(slots)), n, dtype=np.int32)
     for k, o in enumerate(offsets):
-        index[o[0], slot_of[o[1:]]] = k
-    top_down = index[::-1].reshape(-1)
+        index[row_of[o[:key_length]], slot_of[o[key_length:]]] = k
+    in_order = index.reshape(-1)
     flat = np.empty(n, dtype=np.int32)
-    flat[top_down[top_down < n]] = np.nonzero(top_down < n)[0]
-    return RowPlan(reach, slots, index, flat)
-
-
-def _shift_down(x, axis: int, fill):
-    """x(i) <- x(i - 1) along `axis`, `fill` at i = 0."""
-    widths = [(0, 0)] * x.ndim
-    widths[axis] = (1, 0)
-    return jnp.pad(
-        lax.slice_in_dim(x, 0, x.shape[axis] - 1, axis=axis), widths, constant_values=fill
-    )
+    flat[in_order[in_order < n]] = np.nonzero(in_order < n)[0]
+    return RowPlan(keys, slots, index, flat)
 
 
 def _crop(x, lead: int, starts, shape):
     return x[
         (slice(None),) * lead + tuple(slice(a, a + n) for a, n in zip(starts, shape, strict=True))
     ]
+
+
+def _window(x, lead: int, starts, sizes):
+    """x[..., starts : starts + sizes] on the first len(sizes) trailing axes, the others
+    whole; `starts` may be traced."""
+    zero = jnp.zeros((), jnp.int32)
+    k = len(sizes)
+    starts = (zero,) * lead + tuple(starts[i] for i in range(k)) + (zero,) * (x.ndim - lead - k)
+    return lax.dynamic_slice(x, starts, x.shape[:lead] + tuple(sizes) + x.shape[lead + k :])
 
 
 def over_bonds(lattice, body, *, nodes=(), bonds=(), constants=(), reduce=()):
@@ -143,35 +162,33 @@ def over_bonds(lattice, body, *, nodes=(), bonds=(), constants=(), reduce=()):
         if how not in REDUCTIONS:
             raise ValueError(f"reduce = {how!r}; use one of {REDUCTIONS}.")
     plan = row_plan(lattice.offsets)
-    p, R, shape, d = lattice.halo, plan.reach, lattice.shape, lattice.dim
-    # The row domain reaches q[i] beyond the grid on trailing axis i: p on the middle
-    # axis of 3D, 2p on the last, where the far shares' carry spans the extended domain.
-    q = tuple(2 * p if axis == d - 1 else p for axis in range(1, d))
-    dom = (shape[0] + 2 * p,) + tuple(n + 2 * q_ for n, q_ in zip(shape[1:], q, strict=True))
-    far_dom = (dom[0],) + tuple(n + 2 * (q_ - p) for n, q_ in zip(shape[1:], q, strict=True))
+    p, shape, d = lattice.halo, lattice.shape, lattice.dim
+    # The row domain, where the bonds' near ends x lie: x >= -p on every axis, below the
+    # grid's end along x (a >= 0: a bond there reaches no node of the grid) and up to p
+    # beyond it on the trailing axes.
+    dom = (shape[0] + p,) + tuple(n + 2 * p for n in shape[1:])
+    # The last axis rounded up to whole vectors (its extra bonds reach no node).
+    extra = -dom[-1] % LAST_AXIS_MULTIPLE
+    dom = dom[:-1] + (dom[-1] + extra,)
 
-    near, far0 = [], []
+    def grow_last(x, fill=0):
+        return jnp.pad(x, [(0, 0)] * (x.ndim - 1) + [(0, extra)], constant_values=fill)
+
+    k = len(plan.keys[0])  # the key's axes: dynamic windows; the slots': static slices
+    keys = jnp.asarray(np.array(plan.keys, np.int32).reshape(len(plan.keys), k))
+
+    near, padded_fields = [], []
     for f in nodes:
         lead = f.ndim - d
-        padded = lattice.pad(f, 3 * p)
-        near.append(_crop(padded, lead, (2 * p,) + tuple(3 * p - q_ for q_ in q), dom))
-        # The carried copy: x from -p, trailing axis i from -q[i] - p, so that row a's
-        # far ends f(x + a, y + s) are a static window of it after R - a shifts.
-        far0.append(
-            _crop(
-                padded,
-                lead,
-                (2 * p,) + tuple(2 * p - q_ for q_ in q),
-                (dom[0] + R,)
-                + tuple(n + 2 * q_ + 2 * p for n, q_ in zip(shape[1:], q, strict=True)),
-            )
-        )
+        padded = grow_last(lattice.pad(f, 2 * p))  # position x at index x + 2p
+        near.append(_crop(padded, lead, (p,) * d, dom))
+        padded_fields.append(padded)
 
-    top_down = jnp.asarray(plan.index[::-1].reshape(-1))
-    rows_shape = (R + 1, len(plan.slots))
+    in_order = jnp.asarray(plan.index.reshape(-1))
+    rows_shape = plan.index.shape
 
     def to_rows(x, fill):
-        return jnp.take(x, top_down, axis=0, mode="fill", fill_value=fill).reshape(
+        return jnp.take(x, in_order, axis=0, mode="fill", fill_value=fill).reshape(
             rows_shape + x.shape[1:]
         )
 
@@ -181,9 +198,8 @@ def over_bonds(lattice, body, *, nodes=(), bonds=(), constants=(), reduce=()):
             bond_rows.append(None)
             continue
         fill = False if b.dtype == jnp.bool_ else 0
-        padded = lattice.pad(b, 2 * p, fill=fill)
-        start = (p,) + tuple(2 * p - q_ for q_ in q)
-        bond_rows.append(to_rows(_crop(padded, 1, start, dom), fill))
+        padded = grow_last(lattice.pad(b, p, fill=fill), fill)
+        bond_rows.append(to_rows(_crop(padded, 1, (0,) * d, dom), fill))
     const_rows = [to_rows(jnp.asarray(c), 0) for c in constants]
 
     def fill_of(how):
@@ -192,20 +208,29 @@ def over_bonds(lattice, body, *, nodes=(), bonds=(), constants=(), reduce=()):
     def combine(how):
         return jnp.maximum if how == "max" else jnp.add
 
-    grid_start = (p,) + q
+    grid_start = (p,) * d
     # Accumulators: one per term, d per "div" term (its vector's components).
     acc_how = [how for how in reduce for _ in range(d if how == "div" else 1)]
     acc_index = np.cumsum([0] + [d if how == "div" else 1 for how in reduce])[:-1]
+    # A row's far shares, T(z, y) = sum_s b(z, y - s) on the row domain's key axes and
+    # the grid's slot axes: node y's share of the bond at y - (key, s) is T(y_key - key).
+    share_dom = dom[:k] + shape[k:]
+    # The far ends f(x + (key, c)) are a static slice per slot of the row's windows of
+    # the padded fields, each made by the row before it and carried: read through the
+    # traced index, not copied out, they made the bonds' kernels 4-5x slower.
+
+    def far_windows(key):
+        return [_window(f, f.ndim - d, p + key, dom[:k]) for f in padded_fields]
 
     def row(carry, xs):
-        far_fields, near_acc, far_acc = carry
-        rows_b, rows_c, unit = xs
+        far_rows, near_acc, far_acc = carry
+        key, next_key, rows_b, rows_c, unit = xs
         new_per_slot, terms_per_slot = [], []
         for j, s in enumerate(plan.slots):
             ends = []
-            for f_near, f_far in zip(near, far_fields, strict=True):
+            for f_near, f_far in zip(near, far_rows, strict=True):
                 lead = f_near.ndim - d
-                start = (R,) + tuple(p + c for c in s)
+                start = (0,) * k + tuple(p + c for c in s)
                 ends.append((f_near, _crop(f_far, lead, start, dom)))
             b_j = tuple(None if b is None else b[j] for b in rows_b)
             c_j = tuple(c[j] for c in rows_c)
@@ -232,17 +257,16 @@ def over_bonds(lattice, body, *, nodes=(), bonds=(), constants=(), reduce=()):
             parts = range(d) if how == "div" else (None,)
             for c in parts:
                 i = acc_index[t] + (0 if c is None else c)
-                slot_far = None
+                shares = None
                 for j, s in enumerate(plan.slots):
                     value = stacked[t][j] if c is None else unit[j, c] * stacked[t][j]
                     near_acc[i] = op(near_acc[i], _crop(value, 0, grid_start, shape))
                     if not near_only[t]:
-                        # T(y): the far share of the bond at y - s, on far_dom.
-                        shifted = _crop(value, 0, (0,) + tuple(p - c_ for c_ in s), far_dom)
-                        slot_far = shifted if slot_far is None else op(slot_far, shifted)
-                if slot_far is not None:
-                    far_acc[i] = op(_shift_down(far_acc[i], 0, fill_of(how)), slot_far)
-        far_fields = [_shift_down(f, f.ndim - d, 0) for f in far_fields]
+                        start = (0,) * k + tuple(p - c_ for c_ in s)
+                        shifted = _crop(value, 0, start, share_dom)
+                        shares = shifted if shares is None else op(shares, shifted)
+                if shares is not None:
+                    far_acc[i] = op(far_acc[i], _window(shares, 0, p - key, shape[:k]))
         n_new = len(new_per_slot[0])
         ys = tuple(
             None
@@ -250,14 +274,16 @@ def over_bonds(lattice, body, *, nodes=(), bonds=(), constants=(), reduce=()):
             else jnp.stack([new_per_slot[j][i] for j in range(len(plan.slots))])
             for i in range(n_new)
         )
-        return (far_fields, near_acc, far_acc), ys
+        return (far_windows(next_key), near_acc, far_acc), ys
 
     dtype = lattice.spacing.dtype
     near_init = [jnp.full(shape, fill_of(how), dtype) for how in acc_how]
-    far_init = [jnp.full(far_dom, fill_of(how), dtype) for how in acc_how]
+    far_init = [jnp.full(shape, fill_of(how), dtype) for how in acc_how]
     unit_rows = to_rows(jnp.asarray(lattice.unit_vectors, dtype), 0)
     (_, near_acc, far_acc), ys = lax.scan(
-        row, (far0, near_init, far_init), (bond_rows, const_rows, unit_rows)
+        row,
+        (far_windows(keys[0]), near_init, far_init),
+        (keys, jnp.roll(keys, -1, axis=0), bond_rows, const_rows, unit_rows),
     )
     flat = jnp.asarray(plan.flat)
     new_bonds = tuple(
@@ -268,7 +294,6 @@ def over_bonds(lattice, body, *, nodes=(), bonds=(), constants=(), reduce=()):
     )
     fields = []
     for how, own, other in zip(acc_how, near_acc, far_acc, strict=True):
-        other = _crop(other, 0, (p,) + tuple(q_ - p for q_ in q), shape)
         fields.append(own - other if how == "div" else combine(how)(own, other))
     out = []
     for t, how in enumerate(reduce):

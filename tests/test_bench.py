@@ -58,9 +58,10 @@ def test_paper_run_rows():
 
     lines = []
     rows = bench_paper_run(repeats=1, out=lines.append)
-    assert [r["frames"] for r in rows] == [181, 19]  # every 5 us; every 50 us
+    # every 5 us; every 50 us; every 5 us with a restart point at every chunk boundary
+    assert [r["frames"] for r in rows] == [181, 19, 181]
     assert all(0 < r["compile_s"] < r["solve_s"] < r["command_s"] for r in rows)
-    assert len(lines) == 3
+    assert len(lines) == 4
 
 
 def test_precision_ratio():

@@ -33,6 +33,7 @@ LATTICES = {
     "2D m = 5, holed": lambda: _holed_plate(5.0),
     "3D m = 3, notched": lambda: _block(3.0),
     "3D m = 4, notched": lambda: _block(4.0),  # thin (16 nodes with the halo): step on rows
+    "3D m = 5, notched": lambda: _block(5.0),  # rows keyed by (a, b): 9 slots a row
 }
 
 
@@ -190,28 +191,42 @@ def test_large_stencil_step_matches_the_numpy_baseline_through_breaking(m, offse
     assert carry[5] == pytest.approx(float(out.damage_energy), rel=1e-9)
 
 
+def _equations(jaxpr):  # all of them, those inside a scan's or a jit's body too
+    count = 0
+    for eqn in jaxpr.eqns:
+        count += 1
+        for param in eqn.params.values():
+            inner = getattr(param, "jaxpr", param)
+            if hasattr(inner, "eqns"):
+                count += _equations(inner)
+    return count
+
+
+def _step_size(body, m):
+    """(equations in the step's program, half offsets) of `body` at m = eps/h."""
+    lat = pf.build_lattice(body, 2e-3, m * 2e-3, dtype=jnp.float64)
+    sim = simulation(lat, glass_model(), dt=1e-8)
+    st = pf.initial_state(sim)
+    return _equations(jax.make_jaxpr(pf.step)(sim, st).jaxpr), len(lat.offsets)
+
+
 def test_the_step_grows_with_the_stencils_reach_not_its_offsets():
     """What XLA compiles: the step's program at m = 10 (152 half offsets) against m = 6
     (54), both on rows: the rows unroll 19 slots against 11, the offsets would be 2.8x."""
-
-    def equations(jaxpr):  # all of them, those inside a scan's or a jit's body too
-        count = 0
-        for eqn in jaxpr.eqns:
-            count += 1
-            for param in eqn.params.values():
-                inner = getattr(param, "jaxpr", param)
-                if hasattr(inner, "eqns"):
-                    count += equations(inner)
-        return count
-
-    def size(m):
-        lat = pf.build_lattice(
-            pf.Rectangle((0, 0), (0.06, 0.04)), 2e-3, m * 2e-3, dtype=jnp.float64
-        )
-        sim = simulation(lat, glass_model(), dt=1e-8)
-        st = pf.initial_state(sim)
-        return equations(jax.make_jaxpr(pf.step)(sim, st).jaxpr), len(lat.offsets)
-
-    (small, n_small), (large, n_large) = size(6.0), size(10.0)
+    plate = pf.Rectangle((0, 0), (0.06, 0.04))
+    (small, n_small), (large, n_large) = _step_size(plate, 6.0), _step_size(plate, 10.0)
     assert n_large / n_small > 2.8
     assert large / small < 1.8  # 1.59
+
+
+def test_the_3d_step_at_m_5_unrolls_a_row_of_the_last_axis():
+    """3D m = 5 (242 half offsets) keys its rows by (a, b): the step's program unrolls
+    9 slots, against 11 for 2D m = 6 (54 half offsets). Keyed by a alone, it unrolled
+    69, and its program was 6.3x the 2D one's."""
+    block = pf.Rectangle((0, 0, 0), (0.024, 0.02, 0.036))  # not thin: the step on rows
+    (plate, n_plate), (cube, n_cube) = (
+        _step_size(pf.Rectangle((0, 0), (0.06, 0.04)), 6.0),
+        _step_size(block, 5.0),
+    )
+    assert (n_plate, n_cube) == (54, 242)
+    assert cube / plate < 1.5  # 1.06

@@ -63,9 +63,10 @@ if plan["wide"]:  # m = 5: the step on stacks of offsets, the other passes on ro
         sol = pf.solve(setup, devices=n)
         out[f"wide {n}"] = dict(same=same_state(sol, ref), broken=broken(ref, setup),
                                 offsets=len(setup.simulation.lattice.offsets))
-for thick in plan["block"]:  # 3D, m = 3 (46 half offsets), split along x
-    z = 0.024 if thick == "stacks" else 0.008  # 12 nodes: the stacks' step; 4: the rows'
-    d = small_notched_block(z)
+for thick in plan["block"]:  # 3D, split along x: m = 3 (46 half offsets), or m = 5 (242)
+    # 12 nodes: the stacks' step; 4: the rows'; at m = 5 the rows keyed by (a, b)
+    z = {"stacks": 0.024, "rows": 0.008, "rows ab": 0.016}[thick]
+    d = small_notched_block(z, horizon_ratio=5.0 if thick == "rows ab" else 3.0)
     d["precision"], d["time"]["end"] = "float64", 40e-6
     setup = pf.Scene.from_dict(d).build()
     ref = pf.solve(setup)
@@ -112,7 +113,7 @@ FULL = {
     "held": [2, 4],
     "sweep": [2, 4],
     "wide": [2, 4],
-    "block": {"rows": [2, 4], "stacks": [2, 4]},
+    "block": {"rows": [2, 4], "stacks": [2, 4], "rows ab": [2]},  # m = 5: slabs of 2p at least
 }
 
 
@@ -162,18 +163,21 @@ def test_held_pushed_plate_split_along_x_is_bit_identical(full_result, n):
 @pytest.mark.slow
 @pytest.mark.parametrize("n", [2, 4])
 def test_wide_stencil_split_along_x_is_bit_identical(full_result, n):
-    """m = 5 (34 half offsets: the step on stacks, the energies on rows): its halo of 3 p
+    """m = 5 (34 half offsets: the step on stacks, the energies on rows): its halo of 2 p
     exchanged too."""
     r = full_result[f"wide {n}"]
     assert r["offsets"] == 34 and r["broken"] > 100 and all(r["same"].values()), r
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("n", [2, 4])
-@pytest.mark.parametrize("path", ["rows", "stacks"])
+@pytest.mark.parametrize(
+    "path, n", [("rows", 2), ("rows", 4), ("stacks", 2), ("stacks", 4), ("rows ab", 2)]
+)
 def test_3d_block_split_along_x_is_bit_identical(full_result, path, n):
     """A fracturing 3D block (24 x 20 x 4 or 12 nodes, m = 3): slabs of 12 and 6
-    x-layers. The thin block's step runs on rows, the thick one's on stacks of offsets."""
+    x-layers. The thin block's step runs on rows, the thick one's on stacks of offsets.
+    At m = 5 (24 x 20 x 8 nodes) the rows are keyed by (a, b), their windows dynamic
+    along the split axis; slabs of 12 layers (a slab sends 2p = 10)."""
     r = full_result[f"block {path} {n}"]
     assert r["broken"] > 100 and all(r["same"].values()), r
 

@@ -22,8 +22,9 @@ COMPILE_BYTES_PER_OFFSET = 4.5 * 2**20
 BASE_BYTES = 380 * 2**20  # Python, JAX and XLA themselves
 # Compiling a step unrolls its half-offset loop below ROW_MIN_OFFSETS (seconds per half
 # offset, measured: see the README); from there on a scan over rows unrolls a row's
-# slots (`pdfrac bench --stencil`: 1.8 s at 9 slots, 2.6 s at 19, 7.8 s at 69). A
-# warning from this many half offsets on: each step costs ~n / 12 of the seed's m = 3.
+# slots (`pdfrac bench --stencil`: 1.8 s at 9 slots, 2.6 s at 19, 7.8 s at 69; 3D
+# m = 5, keyed by (a, b), 3.0 s at 9). A warning from this many half offsets on: each
+# step costs ~n / 12 of the seed's m = 3.
 COMPILE_S_PER_OFFSET = 0.11
 COMPILE_S_ROWS = (1.0, 0.1)  # (s, s per slot)
 WARN_OFFSETS = 100
@@ -37,7 +38,7 @@ def compile_units(ratio: float, dim: int) -> tuple[int, str]:
         return n, "offsets"
     if ratio <= 64:
         return len(row_plan(half_offsets(ratio, dim)).slots), "slots"
-    return (int(2 * ratio) if dim == 2 else int(math.pi * ratio**2)), "slots"
+    return int(2 * ratio), "slots"  # a row's slots: the last component's values
 
 
 def compile_seconds(ratio: float, dim: int) -> float:
