@@ -8,21 +8,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import assert_same_datasets, sigint_at_frame
+from helpers import assert_same_datasets, sigint_at_frame, small_notched_block
 
 import pdfrac_jax as pf
 
 
 def _block(horizon_ratio=3.0, end=40e-6, **changes):
     """A notched 48 x 40 x 8 mm glass block pulled apart: bonds break within 40 us."""
-    d = pf.load_scene("notched_block").to_dict()
-    d["grid"]["horizon"] = horizon_ratio * d["grid"]["spacing"]
-    d["body"]["upper"] = [0.048, 0.04, 0.008]
-    d["precrack"][0].update(lower=[0.0, 0.02, 0.0], upper=[0.016, 0.02, 0.008])
-    d["load"][0]["region"].update(lower=[0.0, 0.034, 0.0], upper=[0.048, 0.04, 0.008])
-    d["load"][1]["region"].update(upper=[0.048, 0.006, 0.008])
-    for load in d["load"]:
-        load["force"] = [0.0, 1.4 * load["force"][1], 0.0]
+    d = small_notched_block(0.008, horizon_ratio)
     d["time"]["end"] = end
     d["output"] = {"every": 8e-6, "fields": ["u", "damage"]}
     d.update(changes)
@@ -68,9 +61,9 @@ def test_a_3d_sweep_is_its_members_and_reads_out_the_crack_area(tmp_path, horizo
     assert "crack_length" not in data.summary
 
 
-def _load_gradient(setup, points):
+def _load_gradient(setup, points, step=1e-5):
     """d/d(load factor) at 1 of probe u_y and the kinetic energy over 40 steps: by
-    reverse mode through `observe` and by central differences (step 1e-5)."""
+    reverse mode through `observe` and by central differences (of `step`)."""
     probe = pf.Probe.at(setup.simulation.lattice, points, "u")
 
     def observed(factor):
@@ -80,7 +73,6 @@ def _load_gradient(setup, points):
         obs = pf.observe(scaled, {"p": probe, "K": pf.Energy("kinetic")}, every=10, n_steps=40)
         return jnp.sum(obs["K"]) * 1e3 + jnp.sum(obs["p"][..., 1]) * 1e6
 
-    step = 1e-5
     central = (observed(1.0 + step) - observed(1.0 - step)) / (2 * step)
     return float(jax.grad(observed)(1.0)), float(central)
 
@@ -95,10 +87,16 @@ def test_gradient_through_a_3d_run_matches_central_differences():
 
 
 @pytest.mark.slow  # reverse mode through the rows' scan in 3D compiles for ~50 s
-def test_gradient_through_a_3d_run_on_rows_matches_central_differences():
-    setup = _block(precision="float64").build()
-    assert len(setup.simulation.lattice.offsets) == 46
-    grad, central = _load_gradient(setup, [[0.03, 0.03, 0.004]])
+@pytest.mark.parametrize(
+    "m, offsets, step", [(3, 46, 1e-5), (5, 242, 1e-6)], ids=["m = 3", "m = 5, (a, b) rows"]
+)
+def test_gradient_through_a_3d_run_on_rows_matches_central_differences(m, offsets, step):
+    """At m = 5 the rows are keyed by (a, b). There a bond breaks between the load
+    factors 1 and 1 + 1e-5 (the forward difference jumps from 50.1 to 61.7), so the
+    central difference takes 1e-6."""
+    setup = _block(horizon_ratio=float(m), precision="float64").build()
+    assert len(setup.simulation.lattice.offsets) == offsets
+    grad, central = _load_gradient(setup, [[0.03, 0.03, 0.004]], step)
     assert grad == pytest.approx(central, rel=1e-7)
 
 
