@@ -34,13 +34,10 @@ def grouped_bond_update(sim, r, intact_ext, history_ext, protected):
     energies on stacks of offsets (`offset_groups`), r made once (3D m = 3: about half
     the time a step of the rows', compiling in about half the time)."""
     model, lattice = sim.model, sim.lattice
-    law, potential = model.degradation, model.potential
-    r_c = potential.critical_r
-    groups = offset_groups(len(lattice.offsets))
+    law, r_c = model.degradation, model.potential.critical_r
     r_groups = stacked_once(r)
-    weights = pair_energy_weight(model, lattice).reshape(_column(lattice))
-    intact, history, gammas, slopes, lost = [], [], [], [], []
-    for g, r_g in zip(groups, r_groups, strict=True):
+    intact, history, gammas = [], [], []
+    for g, r_g in zip(offset_groups(len(lattice.offsets)), r_groups, strict=True):
         hist_old = None if history_ext is None else history_ext[g]
         ok, hist = law.update(intact_ext[g], hist_old, r_g, r_c, sim.dt)
         if protected is not None:
@@ -48,42 +45,71 @@ def grouped_bond_update(sim, r, intact_ext, history_ext, protected):
             ok, hist = hold_bonds_on_box(
                 sim.no_fail, lattice, held, intact_ext[g], hist_old, ok, hist
             )
-        gam = law.gamma(ok, hist, r_c).astype(r_g.dtype)
-        if sim.track_energy:
-            energy, slope = potential.g_and_dg(r_g)
-            gam_old = law.gamma(intact_ext[g], hist_old, r_c).astype(r_g.dtype)
-            lost.append(weights[g] * (gam_old - gam) * energy)
-        else:
-            slope = potential.dg(r_g)
-        gammas.append(gam)
-        slopes.append(slope)
+        gammas.append(law.gamma(ok, hist, r_c).astype(r_g.dtype))
         intact.append(lattice.interior(ok))
         history.append(None if hist is None else lattice.interior(hist))
-    released = None
-    if sim.track_energy:  # summed offset by offset, in the unrolled pass's order
-        released = jnp.zeros(lattice.shape, r_groups[0].dtype)
-        for row in (row for part in lax.optimization_barrier(lost) for row in part):
-            released = released + lattice.interior(row)
-    force = grouped_force(model, lattice, r_groups, gammas, slopes)
+    force, released = _force_and_released(sim, r_groups, gammas, (intact_ext, history_ext))
     new_history = None if history_ext is None else jnp.concatenate(history)
     return jnp.concatenate(intact), new_history, force, released
 
 
-def grouped_step_force(sim, r, intact_ext, history_ext):
+def grouped_step_force(sim, r, intact_ext, history_ext, before):
     """The force `grouped_bond_update` gave at r (per offset, extended domain) from the
     bonds it left, bit for bit (the reversible adjoint's fixed-point reversal needs the
-    forward run's integers back)."""
-    model, lattice = sim.model, sim.lattice
-    law, potential = model.degradation, model.potential
-    r_c = potential.critical_r
-    groups = offset_groups(len(lattice.offsets))
+    forward run's integers back); before: the bonds' (intact, history) at the step's
+    start, on the extended domain (the step's released energies share its kernels)."""
+    law, r_c = sim.model.degradation, sim.model.potential.critical_r
     r_groups = stacked_once(r)
-    gammas, slopes = [], []
-    for g, r_g in zip(groups, r_groups, strict=True):
+    gammas = []
+    for g, r_g in zip(offset_groups(len(sim.lattice.offsets)), r_groups, strict=True):
         hist = None if history_ext is None else history_ext[g]
         gammas.append(law.gamma(intact_ext[g], hist, r_c).astype(r_g.dtype))
-        slopes.append(potential.stepped_dg(r_g, with_energy=sim.track_energy))
-    return grouped_force(model, lattice, r_groups, gammas, slopes)
+    return _force_and_released(sim, r_groups, gammas, before)[0]
+
+
+def _force_and_released(sim, r_groups, gammas, before):
+    """The force density and the released energy per node (None without energy
+    tracking) from the stacks' r and new gamma; before: (intact, history) at the
+    step's start. With energy tracking in 3D a stack's magnitudes and released energies
+    are one array, so one kernel computes both from one read of r (apart, XLA stored
+    exp(-beta r^2) for the two and read r again for the energies: 3D m = 3, 48^3
+    nodes, 2.1 -> 1.7 ns a bond; 2D m = 4-5 gain 20% too, but their bits move)."""
+    model, lattice = sim.model, sim.lattice
+    law, potential = model.degradation, model.potential
+    groups = offset_groups(len(lattice.offsets))
+    if not sim.track_energy:
+        slopes = [potential.dg(r_g) for r_g in r_groups]
+        mags = lax.optimization_barrier(group_magnitudes(model, lattice, r_groups, gammas, slopes))
+        return _divergence_of(lattice, law, mags), None
+    weights = pair_energy_weight(model, lattice).reshape(_column(lattice))
+    intact_old, history_old = before
+    pairs, lost = [potential.g_and_dg(r_g) for r_g in r_groups], []
+    for g, gam, (energy, _) in zip(groups, gammas, pairs, strict=True):
+        hist_old = None if history_old is None else history_old[g]
+        gam_old = law.gamma(intact_old[g], hist_old, potential.critical_r).astype(gam.dtype)
+        lost.append(weights[g] * (gam_old - gam) * energy)
+    slopes = [slope for _, slope in pairs]
+    mags = group_magnitudes(model, lattice, r_groups, gammas, slopes)
+    if lattice.dim == 2:  # apart, as before: 2D m = 4-5 run files keep their bits
+        released = jnp.zeros(lattice.shape, r_groups[0].dtype)
+        for row in (row for part in lax.optimization_barrier(lost) for row in part):
+            released = released + lattice.interior(row)
+        return _divergence_of(lattice, law, lax.optimization_barrier(mags)), released
+    both = lax.optimization_barrier(
+        [jnp.concatenate([m, e]) for m, e in zip(mags, lost, strict=True)]
+    )
+    n = [g.stop - g.start for g in groups]
+    released = jnp.zeros(lattice.shape, r_groups[0].dtype)
+    for b, k in zip(both, n, strict=True):  # offset by offset, the unrolled pass's order
+        for row in b[k:]:
+            released = released + lattice.interior(row)
+    mags = [b[:k] for b, k in zip(both, n, strict=True)]
+    return _divergence_of(lattice, law, mags), released
+
+
+def _divergence_of(lattice, law, mags) -> jnp.ndarray:
+    rows = [row for part in mags for row in part]
+    return bond_divergence(lattice, rows, tangent_once=law.tangent_once)
 
 
 def _column(lattice) -> tuple[int, ...]:
@@ -91,11 +117,9 @@ def _column(lattice) -> tuple[int, ...]:
     return (-1,) + (1,) * lattice.dim
 
 
-def grouped_force(model, lattice, r_groups, gamma_groups, slope_groups):
-    """The force from stacks of offsets (`offset_groups`: r, gamma and g'(r) on the
-    extended domain, r made once): the grouped step's expression, which the reversible
-    adjoint repeats bit for bit (the per-offset expression rounds differently). The
-    magnitudes per bond are `force_density`'s, contact's included."""
+def group_magnitudes(model, lattice, r_groups, gamma_groups, slope_groups) -> list:
+    """Per stack of offsets, the bonds' force magnitudes: `force_density`'s, contact's
+    included."""
     coef = force_coefficients(model, lattice).reshape(_column(lattice))
     contact = contact_terms(model, lattice, True)
     mags = []
@@ -110,5 +134,4 @@ def grouped_force(model, lattice, r_groups, gamma_groups, slope_groups):
             )
             mag = mag + coef[g] * overlap
         mags.append(mag)
-    rows = [row for part in lax.optimization_barrier(mags) for row in part]
-    return bond_divergence(lattice, rows, tangent_once=model.degradation.tangent_once)
+    return mags

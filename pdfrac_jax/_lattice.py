@@ -87,6 +87,12 @@ class Lattice(eqx.Module):
         o = np.asarray(self.offsets, dtype=np.float64)
         return o / np.linalg.norm(o, axis=1, keepdims=True)
 
+    def stretch_components(self, k: int) -> list[int]:
+        """The components of e_k that bond k's r and force terms take: in 3D the nonzero
+        ones (XLA keeps 0 * x: a quarter of 3D m = 3's terms), in 2D all, so that its run
+        files keep their bits (without the zeros a float32 run moved by rounding)."""
+        return [c for c in range(self.dim) if self.dim == 2 or self.offsets[k][c] != 0]
+
     @property
     def offset_norms(self) -> np.ndarray:
         return np.linalg.norm(np.asarray(self.offsets, dtype=np.float64), axis=1)

@@ -70,7 +70,7 @@ def bond_r(
     out = []
     for k, offset in enumerate(lattice.offsets):
         du = padded[lattice.window(offset, lead, pad, margin)] - base
-        stretch = sum(float(e[k, c]) * du[c] for c in range(lattice.dim))
+        stretch = sum(float(e[k, c]) * du[c] for c in lattice.stretch_components(k))
         out.append(stretch * inv_sqrt_L[k])
     return out
 
@@ -212,9 +212,10 @@ def _divergence(lattice: Lattice, mags: list) -> Float[Array, "dim *grid"]:
     extended = mags[0].shape != lattice.shape
     own = [lattice.interior(m) if extended else m for m in mags]
     incoming = [lattice.incoming(mags[k], k) for k in range(len(mags))]
+    taken = [lattice.stretch_components(k) for k in range(len(mags))]
     return jnp.stack(
         [
-            sum(float(e[k, c]) * (own[k] - incoming[k]) for k in range(len(mags)))
+            sum(float(e[k, c]) * (own[k] - incoming[k]) for k in range(len(mags)) if c in taken[k])
             for c in range(lattice.dim)
         ]
     )

@@ -67,6 +67,28 @@ def test_rigid_motions_give_no_force_in_3d():
     assert float(jnp.max(jnp.abs(_force(model, lat, rotation)))) < 1e-9 * scale
 
 
+def test_3d_bond_terms_leave_out_the_zero_components_and_keep_the_values():
+    """r and the force skip e_k's zero components in 3D (a quarter of m = 3's terms) and
+    take every component in 2D; the values are the full sums' (0 * x adds nothing)."""
+    lat = _holed_block()
+    assert lat.stretch_components(lat.offsets.index((1, 0, 0))) == [0]
+    assert lat.stretch_components(lat.offsets.index((1, 1, 1))) == [0, 1, 2]
+    flat = pf.Lattice.create(np.ones((6, 5), bool), 1e-3, 3e-3)
+    assert flat.stretch_components(flat.offsets.index((1, 0))) == [0, 1]
+    u = np.asarray(random_field(lat, 2e-5, seed=3))
+    p = 3  # beyond the stencil's reach: the reference reads u past the grid as 0
+    padded = np.pad(u, [(0, 0)] + [(p, p)] * 3)
+    e, L = lat.unit_vectors, np.asarray(lat.bond_lengths())
+    r = pf.physics.bond_r(lat, jnp.asarray(u))
+    n0, n1, n2 = lat.shape
+    for k, (a, b, c) in enumerate(lat.offsets):
+        far = padded[:, p + a : p + a + n0, p + b : p + b + n1, p + c : p + c + n2]
+        full = np.einsum("c,c...->...", e[k], far - u) / np.sqrt(L[k])
+        np.testing.assert_allclose(
+            np.asarray(r[k]), full, rtol=1e-12, atol=1e-12 * np.abs(full).max()
+        )
+
+
 def test_force_is_minus_gradient_and_sums_to_zero_in_3d():
     lat = _holed_block()
     rng = np.random.default_rng(2)

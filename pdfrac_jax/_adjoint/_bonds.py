@@ -119,7 +119,7 @@ def reverse_bond_pass(
     coef = force_coefficients(sim.model, lattice)
     rows = step_on_rows(lattice)  # the force then comes from the rows' pass (below)
     grouped = not rows and uses_groups(lattice)  # or the stacks' (`_bond_groups`)
-    mags, cot_r, hist_old_k, cot_hist_old_k = [], [], [], []
+    mags, cot_r, hist_old_k, hist_old_ext_k, cot_hist_old_k = [], [], [], [], []
     cot_params = jax.tree.map(jnp.zeros_like, eqx.filter(params, eqx.is_inexact_array))
     varied = tuple(p if d else None for p, d in zip(params, differentiate, strict=True))
     fixed = tuple(None if d else p for p, d in zip(params, differentiate, strict=True))
@@ -130,6 +130,7 @@ def reverse_bond_pass(
             hist_old = law.previous_history(intact_ext[k], hist_ext[k], r[k], r_c, sim.dt)
             if prot is not None:
                 hist_old = jnp.where(prot, hist_ext[k], hist_old)
+            hist_old_ext_k.append(hist_old)
             hist_old_k.append(lattice.interior(hist_old))
 
         def terms(p, r_k, h_old, k=k, prot=prot):
@@ -158,7 +159,8 @@ def reverse_bond_pass(
     if rows:
         force = stepped_force(sim, u, lattice.interior(intact_ext), history)
     elif grouped:
-        force = grouped_step_force(sim, r, intact_ext, hist_ext)
+        before = (old_ext, None if hist_ext is None else jnp.stack(hist_old_ext_k))
+        force = grouped_step_force(sim, r, intact_ext, hist_ext, before)
     else:
         force = bond_divergence(lattice, gathered_magnitudes(lattice, mags))
     # r's cotangents stored once per bond: read inline, XLA redid the whole per-bond
