@@ -91,19 +91,18 @@ def _force_and_released(sim, r_groups, gammas, before):
     slopes = [slope for _, slope in pairs]
     mags = group_magnitudes(model, lattice, r_groups, gammas, slopes)
     if lattice.dim == 2:  # apart, as before: 2D m = 4-5 run files keep their bits
-        released = jnp.zeros(lattice.shape, r_groups[0].dtype)
-        for row in (row for part in lax.optimization_barrier(lost) for row in part):
-            released = released + lattice.interior(row)
-        return _divergence_of(lattice, law, lax.optimization_barrier(mags)), released
-    both = lax.optimization_barrier(
-        [jnp.concatenate([m, e]) for m, e in zip(mags, lost, strict=True)]
-    )
-    n = [g.stop - g.start for g in groups]
+        mags, lost = lax.optimization_barrier(mags), lax.optimization_barrier(lost)
+    else:
+        both = lax.optimization_barrier(
+            [jnp.concatenate([m, e]) for m, e in zip(mags, lost, strict=True)]
+        )
+        mags, lost = (
+            [b[: len(m)] for b, m in zip(both, mags, strict=True)],
+            [b[len(m) :] for b, m in zip(both, mags, strict=True)],
+        )
     released = jnp.zeros(lattice.shape, r_groups[0].dtype)
-    for b, k in zip(both, n, strict=True):  # offset by offset, the unrolled pass's order
-        for row in b[k:]:
-            released = released + lattice.interior(row)
-    mags = [b[:k] for b, k in zip(both, n, strict=True)]
+    for row in (row for part in lost for row in part):  # offset by offset, the unrolled order
+        released = released + lattice.interior(row)
     return _divergence_of(lattice, law, mags), released
 
 
