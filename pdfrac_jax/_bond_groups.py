@@ -14,6 +14,7 @@ from ._conditions import hold_bonds_on_box
 from ._model import (
     FUSED_MAX_OFFSETS,
     bond_divergence,
+    bond_r,
     contact_terms,
     force_coefficients,
     offset_groups,
@@ -29,58 +30,92 @@ def uses_groups(lattice) -> bool:
     return len(lattice.offsets) > FUSED_MAX_OFFSETS
 
 
-def grouped_bond_update(sim, r, intact_ext, history_ext, protected):
+def on_extended_domain(lattice) -> bool:
+    """Whether the stacks hold their bonds on the extended domain (grid + halo, where the
+    force reads reverse bonds by slices) or on the grid, their magnitudes padded once a
+    stack for the force's reads. 2D stays on the extended domain: its run files keep
+    their bits. In 3D the halo held a third of the stacks' bonds at small grids (32^3 at
+    m = 3: 46 x 36^3 computed for 1.37 M real bonds, 1.57x; on the grid 1.10x, and a
+    bond 0.61x the time)."""
+    return lattice.dim == 2
+
+
+def _in_layout(lattice, extended: bool, intact, history):
+    """The bond state [n, *grid] as the stacks hold it."""
+    if not extended:
+        return intact, history
+    return lattice.pad(intact, fill=False), None if history is None else lattice.pad(history)
+
+
+def _grid_part(lattice, extended: bool, x):
+    return lattice.interior(x) if extended and x is not None else x
+
+
+def grouped_bond_update(sim, u, intact, history):
     """`bond_update` above the fused stencils: the law, the magnitudes and the released
     energies on stacks of offsets (`offset_groups`), r made once (3D m = 3: about half
-    the time a step of the rows', compiling in about half the time)."""
+    the time a step of the rows', compiling in about half the time). u, intact and
+    history on the grid; returns (intact, history, force, released) as `bond_update`."""
     model, lattice = sim.model, sim.lattice
     law, r_c = model.degradation, model.potential.critical_r
-    r_groups = stacked_once(r)
-    intact, history, gammas = [], [], []
+    extended = on_extended_domain(lattice)
+    r_groups = stacked_once(bond_r(lattice, u, extended=extended))
+    intact_old, history_old = _in_layout(lattice, extended, intact, history)
+    protected = None
+    if sim.no_fail is not None:
+        protected = sim.no_fail.protected_on_box(lattice, extended=extended)
+    new_intact, new_history, gammas = [], [], []
     for g, r_g in zip(offset_groups(len(lattice.offsets)), r_groups, strict=True):
-        hist_old = None if history_ext is None else history_ext[g]
-        ok, hist = law.update(intact_ext[g], hist_old, r_g, r_c, sim.dt)
+        hist_old = None if history_old is None else history_old[g]
+        ok, hist = law.update(intact_old[g], hist_old, r_g, r_c, sim.dt)
         if protected is not None:
             held = jnp.stack(protected[g])
             ok, hist = hold_bonds_on_box(
-                sim.no_fail, lattice, held, intact_ext[g], hist_old, ok, hist
+                sim.no_fail, lattice, held, intact_old[g], hist_old, ok, hist, extended=extended
             )
         gammas.append(law.gamma(ok, hist, r_c).astype(r_g.dtype))
-        intact.append(lattice.interior(ok))
-        history.append(None if hist is None else lattice.interior(hist))
-    force, released = _force_and_released(sim, r_groups, gammas, (intact_ext, history_ext))
-    new_history = None if history_ext is None else jnp.concatenate(history)
-    return jnp.concatenate(intact), new_history, force, released
+        new_intact.append(_grid_part(lattice, extended, ok))
+        new_history.append(_grid_part(lattice, extended, hist))
+    force, released = _force_and_released(
+        sim, extended, r_groups, gammas, (intact_old, history_old)
+    )
+    new_history = None if history is None else jnp.concatenate(new_history)
+    return jnp.concatenate(new_intact), new_history, force, released
 
 
-def grouped_step_force(sim, r, intact_ext, history_ext, before):
-    """The force `grouped_bond_update` gave at r (per offset, extended domain) from the
-    bonds it left, bit for bit (the reversible adjoint's fixed-point reversal needs the
+def grouped_step_force(sim, u, intact, history, before):
+    """The force `grouped_bond_update` gave at u from the bonds it left (intact, history
+    on the grid), bit for bit (the reversible adjoint's fixed-point reversal needs the
     forward run's integers back); before: the bonds' (intact, history) at the step's
-    start, on the extended domain (the step's released energies share its kernels)."""
+    start, on the grid (the step's released energies share its kernels)."""
+    lattice = sim.lattice
     law, r_c = sim.model.degradation, sim.model.potential.critical_r
-    r_groups = stacked_once(r)
+    extended = on_extended_domain(lattice)
+    r_groups = stacked_once(bond_r(lattice, u, extended=extended))
+    intact, history = _in_layout(lattice, extended, intact, history)
     gammas = []
-    for g, r_g in zip(offset_groups(len(sim.lattice.offsets)), r_groups, strict=True):
-        hist = None if history_ext is None else history_ext[g]
-        gammas.append(law.gamma(intact_ext[g], hist, r_c).astype(r_g.dtype))
-    return _force_and_released(sim, r_groups, gammas, before)[0]
+    for g, r_g in zip(offset_groups(len(lattice.offsets)), r_groups, strict=True):
+        hist = None if history is None else history[g]
+        gammas.append(law.gamma(intact[g], hist, r_c).astype(r_g.dtype))
+    before = _in_layout(lattice, extended, *before)
+    return _force_and_released(sim, extended, r_groups, gammas, before)[0]
 
 
-def _force_and_released(sim, r_groups, gammas, before):
+def _force_and_released(sim, extended, r_groups, gammas, before):
     """The force density and the released energy per node (None without energy
     tracking) from the stacks' r and new gamma; before: (intact, history) at the
-    step's start. With energy tracking in 3D a stack's magnitudes and released energies
-    are one array, so one kernel computes both from one read of r (apart, XLA stored
-    exp(-beta r^2) for the two and read r again for the energies: 3D m = 3, 48^3
-    nodes, 2.1 -> 1.7 ns a bond; 2D m = 4-5 gain 20% too, but their bits move)."""
+    step's start, both in the stacks' layout (`on_extended_domain`). With energy
+    tracking in 3D a stack's magnitudes and released energies are one array, so one
+    kernel computes both from one read of r (apart, XLA stored exp(-beta r^2) for the
+    two and read r again for the energies: 3D m = 3, 48^3 nodes, 2.1 -> 1.7 ns a bond;
+    2D m = 4-5 gain 20% too, but their bits move)."""
     model, lattice = sim.model, sim.lattice
     law, potential = model.degradation, model.potential
     groups = offset_groups(len(lattice.offsets))
     if not sim.track_energy:
         slopes = [potential.dg(r_g) for r_g in r_groups]
-        mags = lax.optimization_barrier(group_magnitudes(model, lattice, r_groups, gammas, slopes))
-        return _divergence_of(lattice, law, mags), None
+        mags = group_magnitudes(model, lattice, extended, r_groups, gammas, slopes)
+        return _divergence_of(lattice, extended, law, lax.optimization_barrier(mags)), None
     weights = pair_energy_weight(model, lattice).reshape(_column(lattice))
     intact_old, history_old = before
     pairs, lost = [potential.g_and_dg(r_g) for r_g in r_groups], []
@@ -89,7 +124,7 @@ def _force_and_released(sim, r_groups, gammas, before):
         gam_old = law.gamma(intact_old[g], hist_old, potential.critical_r).astype(gam.dtype)
         lost.append(weights[g] * (gam_old - gam) * energy)
     slopes = [slope for _, slope in pairs]
-    mags = group_magnitudes(model, lattice, r_groups, gammas, slopes)
+    mags = group_magnitudes(model, lattice, extended, r_groups, gammas, slopes)
     if lattice.dim == 2:  # apart, as before: 2D m = 4-5 run files keep their bits
         mags, lost = lax.optimization_barrier(mags), lax.optimization_barrier(lost)
     else:
@@ -102,11 +137,15 @@ def _force_and_released(sim, r_groups, gammas, before):
         )
     released = jnp.zeros(lattice.shape, r_groups[0].dtype)
     for row in (row for part in lost for row in part):  # offset by offset, the unrolled order
-        released = released + lattice.interior(row)
-    return _divergence_of(lattice, law, mags), released
+        released = released + _grid_part(lattice, extended, row)
+    return _divergence_of(lattice, extended, law, mags), released
 
 
-def _divergence_of(lattice, law, mags) -> jnp.ndarray:
+def _divergence_of(lattice, extended, law, mags) -> jnp.ndarray:
+    """The force of the stacks' magnitudes; on the grid, each stack is padded once (one
+    halo exchange a stack when sharded) and read as on the extended domain."""
+    if not extended:
+        mags = [lattice.pad(m) for m in mags]
     rows = [row for part in mags for row in part]
     return bond_divergence(lattice, rows, tangent_once=law.tangent_once)
 
@@ -116,11 +155,11 @@ def _column(lattice) -> tuple[int, ...]:
     return (-1,) + (1,) * lattice.dim
 
 
-def group_magnitudes(model, lattice, r_groups, gamma_groups, slope_groups) -> list:
+def group_magnitudes(model, lattice, extended, r_groups, gamma_groups, slope_groups) -> list:
     """Per stack of offsets, the bonds' force magnitudes: `force_density`'s, contact's
-    included."""
+    included (extended: the stacks on the extended domain, else on the grid)."""
     coef = force_coefficients(model, lattice).reshape(_column(lattice))
-    contact = contact_terms(model, lattice, True)
+    contact = contact_terms(model, lattice, extended)
     mags = []
     for g, r, gamma, slope in zip(
         offset_groups(len(lattice.offsets)), r_groups, gamma_groups, slope_groups, strict=True

@@ -158,6 +158,8 @@ def bond_update(sim: Simulation, u, intact, history):
     law = model.degradation
     if step_on_rows(lattice):  # a large stencil: the scan over rows (`_rows`)
         return step_bond_pass(sim, u, intact, history)
+    if uses_groups(lattice):  # above the seed's stencils: on stacks of offsets
+        return grouped_bond_update(sim, u, intact, history)
     r_c = model.potential.critical_r
     # Bonds on the extended domain (grid + halo, no bonds in the halo): the force then
     # reads reverse bonds by slicing instead of padding each bond array (-23% per step).
@@ -165,8 +167,6 @@ def bond_update(sim: Simulation, u, intact, history):
     intact_ext = lattice.pad(intact, fill=False)
     history_ext = None if history is None else lattice.pad(history)
     protected = None if sim.no_fail is None else sim.no_fail.protected_on_box(lattice)
-    if uses_groups(lattice):  # above the seed's stencils: on stacks of offsets
-        return grouped_bond_update(sim, r, intact_ext, history_ext, protected)
     intact_k, history_k, gamma_new, slopes = [], [], [], []
     # Energy released by degradation, per node (each half bond at its first node): the
     # step reduces nothing; `advance` sums the pending arrays once per call (a reduction

@@ -122,10 +122,16 @@ def test_reversal_is_exact_with_a_wide_stencil(m, offsets):
 
 
 @pytest.mark.slow  # verification tier
-@pytest.mark.parametrize("m, offsets", [(3, 46), (4, 125)], ids=["m = 3", "m = 4"])
-def test_reversal_is_exact_through_fracture_in_3d(m, offsets):
-    # 24 x 20 x 12 nodes (18 + 2 m with the halo along the last axis): on stacks of offsets
-    setup = pf.Scene.from_dict(small_notched_block(0.024, m)).build()
+@pytest.mark.parametrize(
+    "m, thickness, offsets",
+    [(3, 0.024, 46), (3, 0.026, 46), (4, 0.024, 125)],
+    ids=["m = 3, rows", "m = 3, stacks", "m = 4, stacks"],
+)
+def test_reversal_is_exact_through_fracture_in_3d(m, thickness, offsets):
+    # 24 x 20 x 12 nodes: the last axis with its halo is 16 at m = 3 (the step on rows)
+    # and 18 at m = 4 (on stacks, which hold 3D bonds on the grid); 13 nodes: m = 3 on
+    # stacks
+    setup = pf.Scene.from_dict(small_notched_block(thickness, m)).build()
     assert len(setup.simulation.lattice.offsets) == offsets
     steps, difference = reversal_error(setup, 300, 100)
     assert float(jnp.max(difference)) == 0.0

@@ -112,22 +112,26 @@ def test_rows_step_force_with_contact_and_no_fail(name):
 
 
 @pytest.mark.parametrize(
-    "m, offsets",
-    [(3, 46), pytest.param(4, 125, marks=pytest.mark.slow)],  # slow: 22 s of the default run
-    ids=["m = 3", "m = 4"],
+    "m, offsets, corner",
+    [
+        (3, 46, slice(-6, None)),
+        (3, 46, slice(0, 6)),
+        pytest.param(4, 125, slice(-6, None), marks=pytest.mark.slow),  # 22 s of the default run
+    ],
+    ids=["m = 3, high corner", "m = 3, low corner", "m = 4, high corner"],
 )
-def test_grouped_3d_step_force_with_contact_and_no_fail(m, offsets):
-    """3D m = 3 and 4 with a last axis of 16 nodes (20 and 24 with the halo): the step's
-    bond pass unrolled on stacks of offsets, not on rows (the thin blocks above take the
-    rows); the no-fail corner at the grid's high end, where the region's bond box reaches
-    into the halo."""
+def test_grouped_3d_step_force_with_contact_and_no_fail(m, offsets, corner):
+    """3D m = 3 and 4 with a last axis of 16 nodes: the step's bond pass unrolled on
+    stacks of offsets, not on rows (the thin blocks above take the rows); the 3D stacks
+    hold their bonds on the grid, so the no-fail region's bond box (a halo beyond the
+    region on each side) is cut at the grid's ends: a corner at either end."""
     body = pf.ShapeDifference(
         pf.Rectangle((0, 0, 0), (0.02, 0.016, 0.032)),
         pf.Rectangle((0, 0, 0), (0.008, 0.006, 0.032)),
     )
     lat = pf.build_lattice(body, 2e-3, m * 2e-3, dtype=jnp.float64)
     assert lat.shape[-1] == 16 and len(lat.offsets) == offsets
-    _check_step_force(lat, corner=slice(-6, None))
+    _check_step_force(lat, corner=corner)
 
 
 def _check_step_force(lat, corner=slice(0, 6)):

@@ -119,7 +119,7 @@ def reverse_bond_pass(
     coef = force_coefficients(sim.model, lattice)
     rows = step_on_rows(lattice)  # the force then comes from the rows' pass (below)
     grouped = not rows and uses_groups(lattice)  # or the stacks' (`_bond_groups`)
-    mags, cot_r, hist_old_k, hist_old_ext_k, cot_hist_old_k = [], [], [], [], []
+    mags, cot_r, hist_old_k, cot_hist_old_k = [], [], [], []
     cot_params = jax.tree.map(jnp.zeros_like, eqx.filter(params, eqx.is_inexact_array))
     varied = tuple(p if d else None for p, d in zip(params, differentiate, strict=True))
     fixed = tuple(None if d else p for p, d in zip(params, differentiate, strict=True))
@@ -130,7 +130,6 @@ def reverse_bond_pass(
             hist_old = law.previous_history(intact_ext[k], hist_ext[k], r[k], r_c, sim.dt)
             if prot is not None:
                 hist_old = jnp.where(prot, hist_ext[k], hist_old)
-            hist_old_ext_k.append(hist_old)
             hist_old_k.append(lattice.interior(hist_old))
 
         def terms(p, r_k, h_old, k=k, prot=prot):
@@ -153,20 +152,20 @@ def reverse_bond_pass(
         cot_r.append(r_bar / sqrt_L[k])
         if h_bar is not None:
             cot_hist_old_k.append(lattice.interior(h_bar))
+    prev_history = None if history is None else jnp.stack(hist_old_k)
     # The force by the forward step's own expression (`bond_divergence` of the same
     # magnitudes, the groups' or the rows' pass for a wide stencil): any other grouping rounds
     # differently, and the fixed-point reversal needs the forward's integers back.
     if rows:
         force = stepped_force(sim, u, lattice.interior(intact_ext), history)
     elif grouped:
-        before = (old_ext, None if hist_ext is None else jnp.stack(hist_old_ext_k))
-        force = grouped_step_force(sim, r, intact_ext, hist_ext, before)
+        before = (lattice.interior(old_ext), prev_history)
+        force = grouped_step_force(sim, u, lattice.interior(intact_ext), history, before)
     else:
         force = bond_divergence(lattice, gathered_magnitudes(lattice, mags))
     # r's cotangents stored once per bond: read inline, XLA redid the whole per-bond
     # transpose for each component and each end of the bond (20 ms a step on the paper grid).
     stored = lax.optimization_barrier(jnp.stack(cot_r))
     cot_u = -bond_divergence(lattice, [stored[k] for k in range(len(cot_r))])
-    prev_history = None if history is None else jnp.stack(hist_old_k)
     cot_prev_history = None if history is None else jnp.stack(cot_hist_old_k)
     return force, old_ext, prev_history, cot_u, cot_prev_history, cot_params

@@ -41,15 +41,23 @@ class NoFailRegion(eqx.Module):
         a whole-grid region inside `shard_map`)."""
         return NoFailRegion(mask, box=tuple((0, n) for n in mask.shape))
 
-    def bond_box(self, lattice) -> tuple[tuple[int, int], ...]:
-        """Where on the extended domain (grid + halo) the bonds with an end in the region
-        start: the box grown by two halos towards its high side, in extended indices."""
+    def bond_box(self, lattice, *, extended: bool = True) -> tuple[tuple[int, int], ...]:
+        """Where the bonds with an end in the region start: the box grown by a halo on
+        each side (half offsets reach back along the later axes). extended: in indices of
+        the extended domain (grid + halo); else on the grid, cut to it."""
         p = lattice.halo
-        return tuple((a, b + 2 * p) for a, b in self.box)
+        if extended:
+            return tuple((a, b + 2 * p) for a, b in self.box)
+        grid = zip(self.box, lattice.shape, strict=True)
+        return tuple((max(a - p, 0), min(b + p, n)) for (a, b), n in grid)
 
-    def protected_on_box(self, lattice) -> list:
-        """Per half offset, the protected bonds on `bond_box` (extended domain)."""
+    def protected_on_box(self, lattice, *, extended: bool = True) -> list:
+        """Per half offset, the protected bonds on `bond_box` (the extended domain's, or
+        with extended=False the grid's)."""
         p = lattice.halo
+        if not extended:
+            cut = window(self.bond_box(lattice, extended=False))
+            return [mask[cut] for mask in protected_bonds(lattice, self)]
         if self.box == tuple((0, n) for n in lattice.shape):  # also a slab's whole part
             padded = lattice.pad(self.mask, 2 * p, fill=False)
         else:
@@ -80,11 +88,13 @@ def hold_bonds(protected, intact_old, hist_old, intact_new, hist_new):
     return ok, jnp.where(protected, hist_old, hist_new)
 
 
-def hold_bonds_on_box(region, lattice, protected, intact_old, hist_old, ok, hist):
-    """`hold_bonds` on the region's bond box of extended-domain bond arrays: one offset's
-    ([*ext], `protected` its mask on the box) or a stack of offsets' ([n, *ext], their
-    masks stacked)."""
-    box = region.bond_box(lattice)
+def hold_bonds_on_box(
+    region, lattice, protected, intact_old, hist_old, ok, hist, *, extended: bool = True
+):
+    """`hold_bonds` on the region's bond box of bond arrays on the extended domain (or
+    with extended=False on the grid): one offset's ([*ext], `protected` its mask on the
+    box) or a stack of offsets' ([n, *ext], their masks stacked)."""
+    box = region.bond_box(lattice, extended=extended)
     w = window(box, ok.ndim - lattice.dim)
     kept_ok, kept_hist = hold_bonds(
         protected,
