@@ -28,6 +28,7 @@ from ._driver import Setup as Setup
 from ._driver import Solution as Solution
 from ._driver import compute_frame as compute_frame
 from ._driver import solve as solve
+from ._energies import energies as energies
 from ._errors import RunFileError as RunFileError
 from ._errors import RunInterrupted as RunInterrupted
 from ._errors import SceneError as SceneError
@@ -81,7 +82,6 @@ from ._static import equilibrium as equilibrium
 from ._static import quasi_static as quasi_static
 from ._stepper import Simulation as Simulation
 from ._stepper import advance as advance
-from ._stepper import energies as energies
 from ._stepper import step as step
 from ._sweep import Sweep as Sweep
 from ._sweep import SweepData as SweepData

@@ -10,12 +10,13 @@ from jaxtyping import Array, Float
 from ._bond_rows import initial_bonds
 from ._conditions import hold_bonds, hold_start, protected_bonds
 from ._contact import impactor_start
+from ._energies import energies
 from ._jit import dispatch_jit
 from ._loads import body_force
 from ._model import bond_gamma, bond_r, force_density, internal_force
 from ._rows import uses_rows
 from ._state import State
-from ._stepper import Simulation, energies
+from ._stepper import Simulation
 
 
 def _initial_field(x, shape, dtype):

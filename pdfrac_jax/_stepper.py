@@ -15,12 +15,12 @@ from ._conditions import (
     hold_positions,
     hold_velocities,
 )
-from ._contact import RigidDisc, finish_strike, impactor_energies, strike
+from ._contact import RigidDisc, finish_strike, strike
 from ._errors import SceneError
 from ._jit import dispatch_jit
 from ._lattice import Lattice
 from ._loads import BodyForce, body_force
-from ._model import Model, bond_r, elastic_energy, force_density, pair_energy_weight
+from ._model import Model, bond_r, force_density, pair_energy_weight
 from ._rows import step_on_rows
 from ._state import State
 
@@ -306,34 +306,6 @@ def first_nonfinite_step(sim: Simulation, state: State, n_steps: int) -> Int[Arr
 
     (_, first), _ = lax.scan(body, (state, jnp.asarray(-1, jnp.int32)), None, length=n_steps)
     return first
-
-
-def kinetic_energy(sim: Simulation, state: State) -> Float[Array, ""]:
-    """K = sum_x rho |v|^2 / 2 V (v in the lab frame)."""
-    v = sim.absolute(state.v, state.time, velocity=True)
-    return 0.5 * sim.model.density * sim.lattice.node_volume() * jnp.sum(v**2)
-
-
-def energies(sim: Simulation, state: State) -> dict[str, Float[Array, ""]]:
-    """The energies of a state (J/m in 2D, J in 3D).
-
-    Returns:
-        {kinetic, elastic, damage (removed by degradation), external_work, residual}, with
-        residual = K + E + D - W_ext - (K + E + D)(t = 0): zero for exact dynamics.
-    """
-    K = kinetic_energy(sim, state)
-    E = elastic_energy(sim.model, sim.lattice, state.u, state.intact, state.history)
-    if sim.impactors:  # the discs' kinetic energy and their contact's
-        K, E = (x + y for x, y in zip((K, E), impactor_energies(sim, state), strict=True))
-    D = state.damage_energy + jnp.sum(state.pending_damage_energy)
-    W = state.external_work + jnp.sum(state.pending_external_work)
-    return dict(
-        kinetic=K,
-        elastic=E,
-        damage=D,
-        external_work=W,
-        residual=K + E + D - W - state.reference_energy,
-    )
 
 
 def check_finite(state: State) -> State:

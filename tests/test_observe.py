@@ -27,6 +27,28 @@ def _central(f, x, rel=1e-4):
     return (f(x + h) - f(x - h)) / (2 * h)
 
 
+def test_energies_by_name_are_the_full_set_and_trace_only_what_they_need():
+    """An energy asked for alone is the full set's, bit for bit; the kinetic energy alone
+    traces no bond pass (an observable of it, through observe's passes and their VJPs)."""
+    setup = _setup({"degradation": "instant_break"})
+    sim = setup.simulation
+    state = pf.advance(sim, setup.state, 30)
+    full = pf.energies(sim, state)
+    assert tuple(full) == ("kinetic", "elastic", "damage", "external_work", "residual")
+    for name in full:
+        alone = pf.energies(sim, state, names=(name,))
+        assert tuple(alone) == (name,) and np.array_equal(alone[name], full[name])
+        assert np.array_equal(pf.Energy(name)(sim, state), full[name])
+
+    def equations(name):
+        jaxpr = jax.make_jaxpr(lambda s: pf.Energy(name)(sim, s))(state)
+        return len(jaxpr.jaxpr.eqns)
+
+    assert equations("kinetic") * 5 < equations("elastic")
+    with pytest.raises(ValueError, match=r"'kinetc'; choose from \('kinetic'"):
+        pf.energies(sim, state, names=("kinetc",))
+
+
 def test_observe_agrees_with_solve():
     setup = _setup({"degradation": "instant_break"})
     every = 21

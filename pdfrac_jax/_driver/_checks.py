@@ -3,10 +3,10 @@
 import jax
 import numpy as np
 
+from .._energies import energies
 from .._errors import SimulationError
 from .._jit import dispatch_jit
 from .._state import State
-from .._stepper import energies
 
 # The energy check starts at this step. Velocity Verlet's discrete balance is off by
 # O(dt^2) per step, which early in a run (a ramped load, K and W both near 0) is all of

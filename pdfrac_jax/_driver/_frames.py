@@ -1,11 +1,12 @@
 """One saved frame: the requested fields and energies of a state, computed under jit."""
 
 from .._conditions import reactions
+from .._energies import energies
 from .._fields import FIELDS
 from .._jit import dispatch_jit
 from .._model import failure_and_process_zone
 from .._state import State
-from .._stepper import Simulation, energies
+from .._stepper import Simulation
 
 
 def _frame(sim: Simulation, state: State, fields: tuple[str, ...], with_energies: bool):

@@ -2,7 +2,7 @@
 
 import equinox as eqx
 
-from .._stepper import energies
+from .._energies import ENERGY_NAMES, energies
 from ._base import AbstractObservable
 
 
@@ -13,9 +13,8 @@ class Energy(AbstractObservable):
     name: str = eqx.field(static=True)
 
     def __check_init__(self):
-        allowed = ("kinetic", "elastic", "damage", "external_work", "residual")
-        if self.name not in allowed:
-            raise ValueError(f"Energy(name={self.name!r}): choose one of {allowed}.")
+        if self.name not in ENERGY_NAMES:
+            raise ValueError(f"Energy(name={self.name!r}): choose one of {ENERGY_NAMES}.")
 
     def __call__(self, sim, state):
-        return energies(sim, state)[self.name]
+        return energies(sim, state, names=(self.name,))[self.name]

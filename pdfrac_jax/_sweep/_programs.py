@@ -9,9 +9,10 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from .._driver._checks import balance
 from .._driver._frames import _frame
+from .._energies import energies
 from .._jit import dispatch_jit
 from .._sharding import make_mesh
-from .._stepper import _is_finite, _scan_steps, energies, step
+from .._stepper import _is_finite, _scan_steps, step
 
 
 def _member(varied, shared):

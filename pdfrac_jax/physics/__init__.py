@@ -13,6 +13,7 @@ from .._conditions import exposed_faces as exposed_faces
 from .._conditions import protected_bonds as protected_bonds
 from .._conditions import reactions as reactions
 from .._degradation import smooth_cutoff as smooth_cutoff
+from .._energies import kinetic_energy as kinetic_energy
 from .._lattice import ball_volume as ball_volume
 from .._lattice import half_offsets as half_offsets
 from .._model import bond_gamma as bond_gamma
@@ -29,4 +30,3 @@ from .._stability import dispersion_matrix as dispersion_matrix
 from .._stability import max_frequency as max_frequency
 from .._stability import silling_askari_time_step as silling_askari_time_step
 from .._stepper import check_finite as check_finite
-from .._stepper import kinetic_energy as kinetic_energy

@@ -1,0 +1,50 @@
+"""The energies of a state: kinetic, elastic, released by degradation, the external work
+and the balance's residual (J/m in 2D, J in 3D)."""
+
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from ._contact import impactor_energies
+from ._model import elastic_energy
+from ._state import State
+from ._stepper import Simulation
+
+#: The energies of a state, as `energies` names them.
+ENERGY_NAMES = ("kinetic", "elastic", "damage", "external_work", "residual")
+
+
+def kinetic_energy(sim: Simulation, state: State) -> Float[Array, ""]:
+    """K = sum_x rho |v|^2 / 2 V (v in the lab frame)."""
+    v = sim.absolute(state.v, state.time, velocity=True)
+    return 0.5 * sim.model.density * sim.lattice.node_volume() * jnp.sum(v**2)
+
+
+def energies(sim: Simulation, state: State, *, names=ENERGY_NAMES) -> dict[str, Float[Array, ""]]:
+    """The energies of a state (J/m in 2D, J in 3D).
+
+    Returns:
+        {kinetic, elastic, damage (removed by degradation), external_work, residual}, with
+        residual = K + E + D - W_ext - (K + E + D)(t = 0): zero for exact dynamics.
+        names: only these (computing what they need), so that an observable of the kinetic
+        energy traces no bond pass (at 3D m = 4 the elastic energy's took about 1 s to
+        trace, once per observation and again in each of its VJPs).
+    """
+    names = (names,) if isinstance(names, str) else tuple(names)
+    for name in names:
+        if name not in ENERGY_NAMES:
+            raise ValueError(f"energies(names=...): {name!r}; choose from {ENERGY_NAMES}.")
+    wanted = set(ENERGY_NAMES) if "residual" in names else set(names)
+    K = kinetic_energy(sim, state) if "kinetic" in wanted else None
+    E = None
+    if "elastic" in wanted:
+        E = elastic_energy(sim.model, sim.lattice, state.u, state.intact, state.history)
+    if sim.impactors and (K is not None or E is not None):  # the discs' and their contact's
+        disc_K, disc_E = impactor_energies(sim, state)
+        K = None if K is None else K + disc_K
+        E = None if E is None else E + disc_E
+    D = state.damage_energy + jnp.sum(state.pending_damage_energy)
+    W = state.external_work + jnp.sum(state.pending_external_work)
+    out = dict(kinetic=K, elastic=E, damage=D, external_work=W)
+    if "residual" in wanted:
+        out["residual"] = K + E + D - W - state.reference_energy
+    return {name: out[name] for name in ENERGY_NAMES if name in names}
