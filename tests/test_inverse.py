@@ -137,6 +137,7 @@ def test_a_record_at_half_the_time_step_is_fitted_at_the_same_times(tmp_path):
 @pytest.mark.slow  # verification tier (54 s of the default run)
 def test_multi_start_keeps_the_start_with_the_lowest_loss(short_record, caplog):
     setup, record = short_record
+    jax.clear_caches()  # an earlier test of the same worker may have compiled the same step
     with caplog.at_level(logging.WARNING, logger="jax"), jax.log_compiles(True):
         result = _gradient_fit(
             setup,
