@@ -41,10 +41,15 @@ def on_extended_domain(lattice) -> bool:
 
 
 def _in_layout(lattice, extended: bool, intact, history):
-    """The bond state [n, *grid] as the stacks hold it."""
-    if not extended:
-        return intact, history
-    return lattice.pad(intact, fill=False), None if history is None else lattice.pad(history)
+    """The bond state, given on the grid or on the extended domain, as the stacks hold
+    it (the reversible adjoint holds it on the extended domain: no pad of a cut)."""
+
+    def moved(x, fill):
+        if x is None or (x.shape[1:] != lattice.shape) == extended:
+            return x
+        return lattice.pad(x, fill=fill) if extended else lattice.interior(x)
+
+    return moved(intact, False), moved(history, 0)
 
 
 def _grid_part(lattice, extended: bool, x):
@@ -85,9 +90,10 @@ def grouped_bond_update(sim, u, intact, history):
 
 def grouped_step_force(sim, u, intact, history, before):
     """The force `grouped_bond_update` gave at u from the bonds it left (intact, history
-    on the grid), bit for bit (the reversible adjoint's fixed-point reversal needs the
-    forward run's integers back); before: the bonds' (intact, history) at the step's
-    start, on the grid (the step's released energies share its kernels)."""
+    on the grid or the extended domain), bit for bit (the reversible adjoint's
+    fixed-point reversal needs the forward run's integers back); before: the bonds'
+    (intact, history) at the step's start, either way too (the step's released energies
+    share its kernels)."""
     lattice = sim.lattice
     law, r_c = sim.model.degradation, sim.model.potential.critical_r
     extended = on_extended_domain(lattice)

@@ -159,8 +159,8 @@ def reverse_bond_pass(
     if rows:
         force = stepped_force(sim, u, lattice.interior(intact_ext), history)
     elif grouped:
-        before = (lattice.interior(old_ext), prev_history)
-        force = grouped_step_force(sim, u, lattice.interior(intact_ext), history, before)
+        before = (old_ext, prev_history)
+        force = grouped_step_force(sim, u, intact_ext, hist_ext, before)
     else:
         force = bond_divergence(lattice, gathered_magnitudes(lattice, mags))
     # r's cotangents stored once per bond: read inline, XLA redid the whole per-bond
