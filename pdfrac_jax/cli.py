@@ -11,6 +11,7 @@ import numpy as np
 from ._cli_common import _default_compile_cache, _enable_compile_cache, _enable_precision
 from ._cli_info import _cmd_info
 from ._cli_sweep import add_sweep_options, add_sweep_parser
+from ._device import peak_memory
 from ._errors import RunFileError, RunInterrupted, SceneError, SimulationError
 
 
@@ -69,9 +70,10 @@ def _cmd_run(args) -> int:
         if np.isfinite(sol.ms_per_step)
         else "too few chunks for a steady ms/step"
     )
+    peak, what = peak_memory()
     print(
         f"done: {n} steps in {sol.wall_time:.2f} s wall ({sol.compile_time:.2f} s in chunks that "
-        f"compiled), {steady}; frames in {output}",
+        f"compiled), {steady}, {what} {peak / 2**20:.0f} MiB; frames in {output}",
         file=sys.stderr,
     )
     return 0
@@ -118,21 +120,24 @@ def _cmd_bench(args) -> int:
         bench_sweep,
     )
 
+    def given(value, default):  # the option, or this mode's own default
+        return default if value is None else value
+
     if args.stencil:
-        bench_stencil(steps=args.steps if args.steps != 50 else 10)
+        bench_stencil(steps=given(args.steps, 10))
         return 0
     if args.bond_counts:
-        bench_bond_counts(rounds=args.repeats if args.repeats != 5 else 3)
+        bench_bond_counts(rounds=given(args.repeats, 3), steps=given(args.steps, 20))
         return 0
     if args.scale:
         bench_scale()
         return 0
 
     if args.sweep:
-        bench_sweep(repeats=args.repeats)
+        bench_sweep(repeats=given(args.repeats, 5))
         return 0
     if args.gradient:
-        bench_gradient(precisions=tuple(args.precisions.split(",")), repeats=args.repeats)
+        bench_gradient(precisions=tuple(args.precisions.split(",")), repeats=given(args.repeats, 5))
         return 0
     if args.memory:
         bench_memory()
@@ -141,13 +146,13 @@ def _cmd_bench(args) -> int:
         bench_chunks()
         return 0
     if args.paper_run:
-        bench_paper_run(repeats=args.repeats)
+        bench_paper_run(repeats=given(args.repeats, 5))
         return 0
     bench(
         grids=tuple(args.grids.split(",")),
         precisions=tuple(args.precisions.split(",")),
-        steps=args.steps,
-        repeats=args.repeats,
+        steps=given(args.steps, 50),
+        repeats=given(args.repeats, 5),
     )
     return 0
 
@@ -258,8 +263,12 @@ def main(argv=None) -> int:
     p = sub.add_parser("bench", help="time the full step (JAX vs a NumPy baseline)")
     p.add_argument("--grids", default="30k,115k,460k", help="any of 30k, 115k, 460k")
     p.add_argument("--precisions", default="float32,float64")
-    p.add_argument("--steps", type=int, default=50, help="steps per timed scan chunk")
-    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument(
+        "--steps",
+        type=int,
+        help="steps per timed scan chunk (50; 10 with --stencil, 20 with --bond-counts)",
+    )
+    p.add_argument("--repeats", type=int, help="rounds (5; 3 with --bond-counts)")
     p.add_argument(
         "--chunk-sweep",
         action="store_true",

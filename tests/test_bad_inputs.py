@@ -96,6 +96,29 @@ def test_wide_stencil_warns_with_a_compile_estimate_before_compiling(monkeypatch
             scene.build()
 
 
+def test_a_scene_larger_than_the_accelerator_is_refused_naming_it(monkeypatch):
+    """On an accelerator the arrays live in its memory: its allocator's limit refuses,
+    before anything is built, a scene that the host would hold."""
+    import jax
+
+    from pdfrac_jax.scene import estimate_size
+
+    scene = pf.Scene.from_dict(scene_dict({}))
+    need = estimate_size(scene)["peak_bytes"]
+
+    class Accelerator:  # what JAX's GPU device reports
+        platform, device_kind = "gpu", "NVIDIA H100"
+
+        def memory_stats(self):
+            return {"bytes_limit": int(need / 2), "peak_bytes_in_use": 0}
+
+    monkeypatch.delenv("PDFRAC_MEMORY_BYTES", raising=False)
+    monkeypatch.setattr(jax, "devices", lambda *args: [Accelerator()])
+    message = r"more than the 0.\d GiB the gpu device \(NVIDIA H100\) may allocate"
+    with pytest.raises(pf.SceneError, match=message):
+        scene.build()
+
+
 def test_times_that_steps_cannot_hit_are_reported():
     data = scene_dict({"time.dt": 3e-7, "output.every": 10e-6})
     with pytest.warns(UserWarning, match=r"output.every = 1e-05 s -> 9.9e-06 s"):

@@ -82,10 +82,18 @@ def test_sweep_bench_rows():
 def test_stencil_bench_row():
     import io
 
-    (row,) = bench_stencil(cases=((2, 5.0),), steps=2, stream=io.StringIO())
+    stream = io.StringIO()
+    (row,) = bench_stencil(cases=((2, 5.0),), steps=2, stream=stream)
     # 34 half offsets: the step on stacks of offsets (rows from 50; the energies from 25)
     assert row["offsets"] == 34 and not row["rows"] and row["nodes"] == 480 * 240
     assert row["compile_s"] > 0 and row["ms"] > 0 and row["ns_per_bond"] > 0
+    # the child's device and its peak memory (on the CPU its resident set: at least the
+    # bond state, 34 x 115 k bonds of 1 + 4 bytes, and less than the machine)
+    first, header, line = stream.getvalue().splitlines()
+    assert first.startswith("on 1 x cpu (cpu), jax ") and first.endswith("child's peak RSS")
+    assert row["peak_kind"] == "peak RSS" and 34 * 480 * 240 * 5 < row["peak_bytes"] < 2**34
+    assert header.split()[-2:] == ["peak", "MiB"]
+    assert int(line.split()[-1]) == round(row["peak_bytes"] / 2**20)
 
 
 def test_bond_count_bench_pairs_a_2d_and_a_3d_grid():
@@ -97,3 +105,4 @@ def test_bond_count_bench_pairs_a_2d_and_a_3d_grid():
     assert 0.8 * 40 * 20 * 12 < two < 40 * 20 * 12 and 0.5 * 8**3 * 46 < three < 8**3 * 46
     assert row["ratio"] == row["ns_per_bond"][1] / row["ns_per_bond"][0] > 0
     assert "3D / 2D" in stream.getvalue().splitlines()[-1]
+    assert stream.getvalue().startswith("on 1 x cpu (cpu)")

@@ -137,6 +137,9 @@ def test_cli_run_and_info(tmp_path, capsys):
     out = tmp_path / "tiny.h5"
     assert main(["run", str(toml), "-o", str(out), "-q", "--compile-cache", "off"]) == 0
     assert out.exists()
+    # the process's peak memory on the CPU (an accelerator's allocator peak on one)
+    peak = float(capsys.readouterr().err.split("peak RSS ")[1].split(" MiB")[0])
+    assert 100 < peak < 24 * 2**10
     assert main(["info", str(toml), "--no-timing"]) == 0
     printed = capsys.readouterr().out
     assert "stability limit" in printed and "100 x 50" in printed

@@ -9,6 +9,10 @@ the step's bond pass ran unrolled per half offset or as the scan over rows
 
 `pdfrac bench --bond-counts`: a 2D and a 3D grid of about the same number of bonds, m = 3,
 in alternation (the same child, one grid each), and the 3D bond's cost over the 2D's.
+
+Both name the device their children computed on (this process never touches it: on a GPU
+JAX's first process would take three quarters of its memory), and `--stencil` each
+child's peak memory: the allocator's peak on an accelerator, the resident set on the CPU.
 """
 
 import statistics
@@ -57,10 +61,18 @@ except ImportError:  # a version before the step's own threshold, or before the 
     except ImportError:
         on_rows = lambda lattice: False
 rows = on_rows(sim.lattice)
+try:
+    from pdfrac_jax._device import device_description, peak_memory
+except ImportError:  # a version before them: the CPU's figures
+    import resource
+    device = f"{jax.devices()[0].platform}, jax {jax.__version__}"
+    peak, peak_kind = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024, "peak RSS"
+else:
+    device, (peak, peak_kind) = device_description(), peak_memory()
 print("RESULT " + json.dumps(dict(
     dim=dim, m=m, offsets=len(sim.lattice.offsets), nodes=sim.lattice.n_nodes, bonds=bonds,
     compile_s=first - steady, ms=1e3 * steady / steps, ns_per_bond=1e9 * steady / steps / bonds,
-    rows=rows)))
+    rows=rows, device=device, peak_bytes=peak, peak_kind=peak_kind)))
 """
 
 CASES = ((2, 3.0), (2, 4.0), (2, 5.0), (2, 6.0), (2, 8.0), (2, 10.0), (3, 2.0), (3, 3.0))
@@ -68,24 +80,29 @@ CASES_3D_LARGE = ((3, 4.0), (3, 5.0))
 
 
 def bench_stencil(cases=CASES + CASES_3D_LARGE, steps=10, stream=None) -> list[dict]:
-    """Rows {dim, m, offsets, nodes, bonds, compile_s, ms, ns_per_bond, rows}, one child
-    process each (float32)."""
+    """Rows {dim, m, offsets, nodes, bonds, compile_s, ms, ns_per_bond, rows, device,
+    peak_bytes, peak_kind}, one child process each (float32). The peak is the child's
+    device allocation on an accelerator, its resident set on the CPU (Python, JAX and
+    compiling included)."""
 
     def out(line):
         print(line, file=stream, flush=True)
 
-    out(
-        f"{'dim':>3s} {'m':>5s} {'offsets':>7s} {'nodes':>8s} {'path':>8s} "
-        f"{'compile s':>9s} {'ms/step':>9s} {'ns/bond':>8s}"
-    )
     rows = []
     for dim, m in cases:
         row = run_child(_CHILD, (dim, m, steps), what=f"bench --stencil {dim}D m = {m}")
+        if not rows:  # the children's device: this process leaves the accelerator to them
+            out(f"on {row['device']}; peak: the child's {row['peak_kind']}")
+            out(
+                f"{'dim':>3s} {'m':>5s} {'offsets':>7s} {'nodes':>8s} {'path':>8s} "
+                f"{'compile s':>9s} {'ms/step':>9s} {'ns/bond':>8s} {'peak MiB':>9s}"
+            )
         rows.append(row)
         path = "rows" if row["rows"] else "unrolled"
         out(
             f"{dim:3d} {m:5.1f} {row['offsets']:7d} {row['nodes']:8d} {path:>8s} "
-            f"{row['compile_s']:9.2f} {row['ms']:9.2f} {row['ns_per_bond']:8.2f}"
+            f"{row['compile_s']:9.2f} {row['ms']:9.2f} {row['ns_per_bond']:8.2f} "
+            f"{row['peak_bytes'] / 2**20:9.0f}"
         )
     return rows
 
@@ -113,6 +130,8 @@ def bench_bond_counts(pairs=BOND_COUNT_PAIRS, m=3.0, rounds=3, steps=20, stream=
                 run_child(_CHILD, (len(g), m, steps, name), what=f"{name} m = {m}")
                 for g, name in zip(grids, names, strict=True)
             )
+            if i == 0 and not pair_runs:
+                out(f"on {two['device']}")
             pair_runs.append((two, three))
             out(
                 f"round {i}: {names[0]} {two['bonds'] / 1e6:.2f} M bonds "

@@ -7,6 +7,7 @@ import warnings
 
 import numpy as np
 
+from .._device import device_memory_limit
 from .._errors import SceneError
 from .._lattice import grid_shape, half_offsets
 from .._rows import ROW_MIN_OFFSETS, row_plan
@@ -48,27 +49,38 @@ def compile_seconds(ratio: float, dim: int) -> float:
     return COMPILE_S_ROWS[0] + COMPILE_S_ROWS[1] * units
 
 
-def available_memory() -> int | None:
-    """Bytes a run may use: $PDFRAC_MEMORY_BYTES if set, else the cgroup limit or the
-    machine's available memory, whichever is smaller."""
+def memory_limit() -> tuple[int, str] | None:
+    """(bytes a run may use, where they are): $PDFRAC_MEMORY_BYTES if set, else the
+    smallest of the cgroup limit, the machine's available memory and, on an accelerator,
+    what its allocator may hand out (the arrays live there); None if nothing says."""
     if os.environ.get("PDFRAC_MEMORY_BYTES"):
-        return int(float(os.environ["PDFRAC_MEMORY_BYTES"]))
-    limits = []
+        return int(float(os.environ["PDFRAC_MEMORY_BYTES"])), "PDFRAC_MEMORY_BYTES allows"
+    host = []
     try:
         with open("/sys/fs/cgroup/memory.max") as f:
             text = f.read().strip()
         if text.isdigit():
-            limits.append(int(text))
+            host.append(int(text))
     except OSError:
         pass
     try:
         with open("/proc/meminfo") as f:
             for line in f:
                 if line.startswith("MemAvailable:"):
-                    limits.append(int(line.split()[1]) * 1024)
+                    host.append(int(line.split()[1]) * 1024)
     except OSError:
         pass
+    limits = [(min(host), "this machine has available")] if host else []
+    device = device_memory_limit()
+    if device is not None:
+        limits.append((device[0], f"the {device[1]} may allocate"))
     return min(limits) if limits else None
+
+
+def available_memory() -> int | None:
+    """Bytes a run may use (`memory_limit`), or None if nothing says."""
+    limit = memory_limit()
+    return None if limit is None else limit[0]
 
 
 def offset_count(ratio: float, dim: int) -> int:
@@ -127,12 +139,13 @@ def check_size(scene, dtype) -> dict:
             stacklevel=3,
         )
     gib = 2**30
-    free = available_memory()
-    if free is not None and est["peak_bytes"] > free:
+    limit = memory_limit()
+    if limit is not None and est["peak_bytes"] > limit[0]:
+        free, where = limit
         raise SceneError(
             f"this scene needs about {est['peak_bytes'] / gib:.1f} GiB ({est['nodes']:.3g} "
-            f"nodes x {est['offsets']} half bonds), more than the {free / gib:.1f} GiB this "
-            "machine has available; use a larger grid.spacing or a smaller body (or set "
+            f"nodes x {est['offsets']} half bonds), more than the {free / gib:.1f} GiB "
+            f"{where}; use a larger grid.spacing or a smaller body (or set "
             "PDFRAC_MEMORY_BYTES to what a run may use if the estimate is wrong for your machine)."
         )
     return est
