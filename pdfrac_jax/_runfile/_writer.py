@@ -234,15 +234,7 @@ class H5Writer:
 
     def __exit__(self, kind, exc, tb):
         if self.file is not None:
-            if exc is None:
-                reason = "stopped"
-            elif isinstance(exc, RunInterrupted):
-                reason = str(exc)
-            elif isinstance(exc, SimulationError):
-                reason = f"stopped: {exc}"
-            else:
-                reason = f"failed: {type(exc).__name__}: {exc}"
-            self.close(completed=False, status=reason.splitlines()[0][:500])
+            self.close(completed=False, status=status_on_exit(exc))
 
 
 def reaction_labels(sim) -> dict[str, list[str]]:
@@ -328,3 +320,18 @@ def _alive(pid: int) -> bool:
     except PermissionError:
         return True
     return True
+
+
+def status_on_exit(exc: BaseException | None) -> str:
+    """A file's status when its writer's `with` block ends before the run did: stopped
+    (no error, a signal, or a run-time outcome such as a non-finite state) or failed,
+    with the error's first line."""
+    if exc is None:
+        reason = "stopped"
+    elif isinstance(exc, RunInterrupted):
+        reason = str(exc)
+    elif isinstance(exc, SimulationError):
+        reason = f"stopped: {exc}"
+    else:
+        reason = f"failed: {type(exc).__name__}: {exc}"
+    return reason.splitlines()[0][:500]

@@ -27,11 +27,11 @@ Layout (2D arrays as in a run file: row = y, column = x, vector components last)
 import h5py
 import numpy as np
 
-from .._errors import RunFileError, RunInterrupted
+from .._errors import RunFileError
 from .._fields import ENERGY_NAMES, FIELDS, energy_units, reaction_units
 from .._runfile._layout import file_shape, open_run_file, to_file_layout, write_grid
 from .._runfile._restart import RestartSlots
-from .._runfile._writer import create_in_place, reaction_labels
+from .._runfile._writer import create_in_place, reaction_labels, status_on_exit
 
 FORMAT = "pdfrac sweep"
 
@@ -246,13 +246,7 @@ class SweepWriter:
 
     def __exit__(self, kind, exc, tb):
         if self.file is not None:
-            if exc is None:
-                reason = "stopped"
-            elif isinstance(exc, RunInterrupted):
-                reason = str(exc)
-            else:
-                reason = f"failed: {type(exc).__name__}: {exc}"
-            self.close(completed=False, status=reason.splitlines()[0][:500])
+            self.close(completed=False, status=status_on_exit(exc))
 
 
 def _pad_rows(value, rows: int) -> np.ndarray:
