@@ -7,6 +7,7 @@ per-offset pass's and the sums run in its order, but XLA may round a product oth
 expression to get the forward run's integers back).
 """
 
+import equinox as eqx
 import jax.numpy as jnp
 from jax import lax
 
@@ -21,6 +22,7 @@ from ._model import (
     pair_energy_weight,
     stacked_once,
 )
+from ._rows import step_on_rows
 
 
 def uses_groups(lattice) -> bool:
@@ -95,16 +97,76 @@ def grouped_step_force(sim, u, intact, history, before):
     (intact, history) at the step's start, either way too (the step's released energies
     share its kernels)."""
     lattice = sim.lattice
-    law, r_c = sim.model.degradation, sim.model.potential.critical_r
     extended = on_extended_domain(lattice)
     r_groups = stacked_once(bond_r(lattice, u, extended=extended))
     intact, history = _in_layout(lattice, extended, intact, history)
-    gammas = []
-    for g, r_g in zip(offset_groups(len(lattice.offsets)), r_groups, strict=True):
-        hist = None if history is None else history[g]
-        gammas.append(law.gamma(intact[g], hist, r_c).astype(r_g.dtype))
+    gammas = _group_gammas(sim.model, intact, history, r_groups)
     before = _in_layout(lattice, extended, *before)
     return _force_and_released(sim, extended, r_groups, gammas, before)[0]
+
+
+def _group_gammas(model, intact, history, r_groups) -> list:
+    """Per stack, gamma of the bond state (in the stacks' layout)."""
+    law, r_c = model.degradation, model.potential.critical_r
+    gammas = []
+    for g, r_g in zip(offset_groups(len(intact)), r_groups, strict=True):
+        hist = None if history is None else history[g]
+        gammas.append(law.gamma(intact[g], hist, r_c).astype(r_g.dtype))
+    return gammas
+
+
+def energy_on_stacks(lattice) -> bool:
+    """Whether `energies` computes the elastic energy on the step's stacks: where they
+    hold their bonds on the grid (3D) and the energy pass would run on rows. Its
+    gradient in u is then minus the stacks' force (`grouped_elastic_energy`)."""
+    return uses_groups(lattice) and not on_extended_domain(lattice) and not step_on_rows(lattice)
+
+
+def grouped_elastic_energy(model, lattice, u, intact, history):
+    """The elastic energy (J, contact's penalty included) on stacks of offsets, u,
+    intact and history on the grid. Its derivative in u is -V times the stacks' force
+    (`_zero_with_force_gradient`), everything else (the potential, the bond state, the
+    geometry) is differentiated through the stacks' elementwise terms: gradients through
+    the rows' scan compiled 1.3-1.8x as long (3D m = 3-4), and autodiff through the
+    stacks' slices of u longer still (docs: Performance)."""
+    r_groups = stacked_once(bond_r(lattice, lax.stop_gradient(u)))
+    gammas = _group_gammas(model, intact, history, r_groups)
+    weights = pair_energy_weight(model, lattice).reshape(_column(lattice))
+    contact = contact_terms(model, lattice, False)
+    E = jnp.zeros((), u.dtype)
+    for g, r, gamma in zip(offset_groups(len(lattice.offsets)), r_groups, gammas, strict=True):
+        value = gamma * model.potential.g(r)
+        if contact is not None:
+            law, onset, in_body = contact
+            onset_g = onset.reshape(_column(lattice))[g]
+            value = value + law.energy(model.potential, r, onset_g, gamma, jnp.stack(in_body[g]))
+        E = E + jnp.sum(weights[g] * value)
+    return E + _zero_with_force_gradient(u, model, lattice, intact, history)
+
+
+@eqx.filter_custom_jvp
+def _zero_with_force_gradient(u, model, lattice, intact, history):
+    """0, with the tangent -V sum f(u) . du: the elastic energy's part in u."""
+    return jnp.zeros((), u.dtype)
+
+
+@_zero_with_force_gradient.def_jvp
+def _force_tangent(primals, tangents):
+    u, model, lattice, intact, history = primals
+    zero = jnp.zeros((), u.dtype)
+    if tangents[0] is None:
+        return zero, zero
+    r_groups = stacked_once(bond_r(lattice, u))
+    gammas = _group_gammas(model, intact, history, r_groups)
+    force = _force_of(model, lattice, False, r_groups, gammas)
+    return zero, -lattice.node_volume() * jnp.sum(force * tangents[0])
+
+
+def _force_of(model, lattice, extended, r_groups, gammas):
+    """The force density of the stacks' r and gamma (no released energies)."""
+    slopes = [model.potential.dg(r_g) for r_g in r_groups]
+    mags = group_magnitudes(model, lattice, extended, r_groups, gammas, slopes)
+    return _divergence_of(lattice, extended, model.degradation, lax.optimization_barrier(mags))
 
 
 def _force_and_released(sim, extended, r_groups, gammas, before):
@@ -119,9 +181,7 @@ def _force_and_released(sim, extended, r_groups, gammas, before):
     law, potential = model.degradation, model.potential
     groups = offset_groups(len(lattice.offsets))
     if not sim.track_energy:
-        slopes = [potential.dg(r_g) for r_g in r_groups]
-        mags = group_magnitudes(model, lattice, extended, r_groups, gammas, slopes)
-        return _divergence_of(lattice, extended, law, lax.optimization_barrier(mags)), None
+        return _force_of(model, lattice, extended, r_groups, gammas), None
     weights = pair_energy_weight(model, lattice).reshape(_column(lattice))
     intact_old, history_old = before
     pairs, lost = [potential.g_and_dg(r_g) for r_g in r_groups], []

@@ -4,6 +4,7 @@ and the balance's residual (J/m in 2D, J in 3D)."""
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
+from ._bond_groups import energy_on_stacks, grouped_elastic_energy
 from ._contact import impactor_energies
 from ._model import elastic_energy
 from ._state import State
@@ -28,6 +29,11 @@ def energies(sim: Simulation, state: State, *, names=ENERGY_NAMES) -> dict[str, 
         names: only these (computing what they need), so that an observable of the kinetic
         energy traces no bond pass (at 3D m = 4 the elastic energy's took about 1 s to
         trace, once per observation and again in each of its VJPs).
+
+    In 3D, where the step runs on stacks of offsets, the elastic energy does too, its
+    gradient in u the stacks' force (`physics.elastic_energy`, on rows and autodiff
+    throughout, agrees to rounding): gradients through an observed elastic energy
+    compile in 0.55-0.75x the time (docs: Performance).
     """
     names = (names,) if isinstance(names, str) else tuple(names)
     for name in names:
@@ -37,7 +43,8 @@ def energies(sim: Simulation, state: State, *, names=ENERGY_NAMES) -> dict[str, 
     K = kinetic_energy(sim, state) if "kinetic" in wanted else None
     E = None
     if "elastic" in wanted:
-        E = elastic_energy(sim.model, sim.lattice, state.u, state.intact, state.history)
+        of = grouped_elastic_energy if energy_on_stacks(sim.lattice) else elastic_energy
+        E = of(sim.model, sim.lattice, state.u, state.intact, state.history)
     if sim.impactors and (K is not None or E is not None):  # the discs' and their contact's
         disc_K, disc_E = impactor_energies(sim, state)
         K = None if K is None else K + disc_K

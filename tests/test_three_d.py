@@ -10,7 +10,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import GC, RHO, glass_model, random_field
+from helpers import GC, RHO, glass_model, random_field, small_notched_block
 
 import pdfrac_jax as pf
 from pdfrac_jax.calibrate import (
@@ -110,6 +110,70 @@ def test_force_is_minus_gradient_and_sums_to_zero_in_3d():
         W = pf.physics.strain_energy_density(model, lat, u, intact, None)
         E = pf.physics.elastic_energy(model, lat, u, intact, None)
         assert float(jnp.sum(W) * lat.node_volume()) == pytest.approx(float(E), rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [
+        {},
+        # verification tier (15 s each in the default run: rows' reverse mode compiling)
+        pytest.param({"contact": {}}, marks=pytest.mark.slow),
+        pytest.param(
+            {"model": {"degradation": "time_integrated", "failure_integral": 1e-9}},
+            marks=pytest.mark.slow,
+        ),
+    ],
+    ids=["instant_break", "contact", "time_integrated"],
+)
+def test_the_energies_elastic_energy_on_stacks_is_the_physics_one_with_its_gradients(extra):
+    """Where the 3D step runs on stacks of offsets, `energies` computes the elastic
+    energy there too (no scan over rows), its gradient in u minus the stacks' force. The
+    value, the gradients in u, in the model's parameters and in the bond history, and a
+    tangent agree with `physics.elastic_energy` (rows, autodiff throughout) to rounding,
+    with contact and with a law that has a history."""
+    import equinox as eqx
+
+    scene = small_notched_block(0.026) | {"precision": "float64"} | extra
+    setup = pf.Scene.from_dict(scene).build()
+    sim, state, rng = setup.simulation, setup.state, np.random.default_rng(1)
+    lat = sim.lattice
+    intact = state.intact & jnp.asarray(rng.random(state.intact.shape) > 0.1)
+    history = None if state.history is None else jnp.asarray(1e-9 * rng.random(state.history.shape))
+    args = (random_field(lat, 3e-6, seed=1), sim.model, history)
+
+    def physics(u, model, history):
+        return pf.physics.elastic_energy(model, lat, u, intact, history)
+
+    def energies(u, model, history):
+        s = eqx.tree_at(
+            lambda s: (s.u, s.intact, s.history),
+            state,
+            (u, intact, history),
+            is_leaf=lambda x: x is None,
+        )
+        return pf.energies(eqx.tree_at(lambda s: s.model, sim, model), s, names="elastic")
+
+    def gradients(f):
+        grads = eqx.filter_jit(jax.grad(f, argnums=(0, 1, 2)))(*args)
+        return jax.tree.leaves(eqx.filter(grads, eqx.is_inexact_array))
+
+    def slope(f, tangent):
+        return jax.jit(lambda u, t: jax.jvp(lambda x: f(x, *args[1:]), (u,), (t,))[1])(
+            args[0], tangent
+        )
+
+    def elastic(*a):
+        return energies(*a)["elastic"]
+
+    assert "scan" in str(jax.make_jaxpr(physics)(*args))
+    assert "scan" not in str(jax.make_jaxpr(elastic)(*args))
+    np.testing.assert_allclose(jax.jit(elastic)(*args), jax.jit(physics)(*args), rtol=1e-13)
+    expected, got = gradients(physics), gradients(elastic)
+    assert len(expected) == len(got) >= 3 + (history is not None)
+    for a, b in zip(expected, got, strict=True):
+        np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12 * float(jnp.max(jnp.abs(a))))
+    tangent = random_field(lat, 1.0, seed=2)
+    np.testing.assert_allclose(slope(elastic, tangent), slope(physics, tangent), rtol=1e-12)
 
 
 @pytest.mark.slow  # verification tier (22 s of the default run)
