@@ -7,7 +7,6 @@ per-offset pass's and the sums run in its order, but XLA may round a product oth
 expression to get the forward run's integers back).
 """
 
-import equinox as eqx
 import jax.numpy as jnp
 from jax import lax
 
@@ -117,19 +116,14 @@ def _group_gammas(model, intact, history, r_groups) -> list:
 
 def energy_on_stacks(lattice) -> bool:
     """Whether `energies` computes the elastic energy on the step's stacks: where they
-    hold their bonds on the grid (3D) and the energy pass would run on rows. Its
-    gradient in u is then minus the stacks' force (`grouped_elastic_energy`)."""
+    hold their bonds on the grid (3D) and the energy pass would run on rows."""
     return uses_groups(lattice) and not on_extended_domain(lattice) and not step_on_rows(lattice)
 
 
 def grouped_elastic_energy(model, lattice, u, intact, history):
     """The elastic energy (J, contact's penalty included) on stacks of offsets, u,
-    intact and history on the grid. Its derivative in u is -V times the stacks' force
-    (`_zero_with_force_gradient`), everything else (the potential, the bond state, the
-    geometry) is differentiated through the stacks' elementwise terms: gradients through
-    the rows' scan compiled 1.3-1.8x as long (3D m = 3-4), and autodiff through the
-    stacks' slices of u longer still (docs: Performance)."""
-    r_groups = stacked_once(bond_r(lattice, lax.stop_gradient(u)))
+    intact and history on the grid."""
+    r_groups = stacked_once(bond_r(lattice, u))
     gammas = _group_gammas(model, intact, history, r_groups)
     weights = pair_energy_weight(model, lattice).reshape(_column(lattice))
     contact = contact_terms(model, lattice, False)
@@ -141,25 +135,14 @@ def grouped_elastic_energy(model, lattice, u, intact, history):
             onset_g = onset.reshape(_column(lattice))[g]
             value = value + law.energy(model.potential, r, onset_g, gamma, jnp.stack(in_body[g]))
         E = E + jnp.sum(weights[g] * value)
-    return E + _zero_with_force_gradient(u, model, lattice, intact, history)
+    return E
 
 
-@eqx.filter_custom_jvp
-def _zero_with_force_gradient(u, model, lattice, intact, history):
-    """0, with the tangent -V sum f(u) . du: the elastic energy's part in u."""
-    return jnp.zeros((), u.dtype)
-
-
-@_zero_with_force_gradient.def_jvp
-def _force_tangent(primals, tangents):
-    u, model, lattice, intact, history = primals
-    zero = jnp.zeros((), u.dtype)
-    if tangents[0] is None:
-        return zero, zero
+def grouped_force(model, lattice, u, intact, history):
+    """The internal force density (N/m^3) on stacks of offsets, the bonds on the grid."""
     r_groups = stacked_once(bond_r(lattice, u))
     gammas = _group_gammas(model, intact, history, r_groups)
-    force = _force_of(model, lattice, False, r_groups, gammas)
-    return zero, -lattice.node_volume() * jnp.sum(force * tangents[0])
+    return _force_of(model, lattice, False, r_groups, gammas)
 
 
 def _force_of(model, lattice, extended, r_groups, gammas):

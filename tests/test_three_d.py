@@ -112,29 +112,43 @@ def test_force_is_minus_gradient_and_sums_to_zero_in_3d():
         assert float(jnp.sum(W) * lat.node_volume()) == pytest.approx(float(E), rel=1e-12)
 
 
+def _elastic_case(case: str) -> dict:
+    """Scenes (float64) whose energies run past 25 half offsets: a 3D block on stacks
+    (13 nodes thick), with contact or the time-integrated law, a 3D block on rows (12
+    nodes thick: 16 with the halo) and the 2D small plate at m = 5."""
+    if case == "2D m = 5, rows":
+        d = pf.load_scene("small").to_dict()
+        d["grid"]["horizon"] = 5 * d["grid"]["spacing"]
+    else:
+        d = small_notched_block(0.024 if "rows" in case else 0.026)
+    d["precision"] = "float64"
+    if "contact" in case:
+        d["contact"] = {}
+    if "time_integrated" in case:
+        d["model"] = {"degradation": "time_integrated", "failure_integral": 1e-9}
+    return d
+
+
 @pytest.mark.parametrize(
-    "extra",
+    "case",
     [
-        {},
-        # verification tier (15 s each in the default run: rows' reverse mode compiling)
-        pytest.param({"contact": {}}, marks=pytest.mark.slow),
-        pytest.param(
-            {"model": {"degradation": "time_integrated", "failure_integral": 1e-9}},
-            marks=pytest.mark.slow,
-        ),
+        "3D stacks",
+        "2D m = 5, rows",
+        # verification tier (10-15 s each in the default run: rows' reverse mode compiling)
+        pytest.param("3D stacks, contact", marks=pytest.mark.slow),
+        pytest.param("3D stacks, time_integrated", marks=pytest.mark.slow),
+        pytest.param("3D rows", marks=pytest.mark.slow),
     ],
-    ids=["instant_break", "contact", "time_integrated"],
 )
-def test_the_energies_elastic_energy_on_stacks_is_the_physics_one_with_its_gradients(extra):
-    """Where the 3D step runs on stacks of offsets, `energies` computes the elastic
-    energy there too (no scan over rows), its gradient in u minus the stacks' force. The
-    value, the gradients in u, in the model's parameters and in the bond history, and a
-    tangent agree with `physics.elastic_energy` (rows, autodiff throughout) to rounding,
-    with contact and with a law that has a history."""
+def test_the_energies_elastic_energy_is_the_physics_one_with_the_force_as_its_gradient(case):
+    """From 25 half offsets on, `energies` takes the elastic energy's gradient in u from
+    the force pass (a custom JVP), and where the 3D step runs on stacks of offsets it
+    computes the energy there (no scan over rows). The value, the gradients in u, in the
+    model's parameters and in the bond history, and a tangent agree with
+    `physics.elastic_energy` (autodiff throughout) to rounding."""
     import equinox as eqx
 
-    scene = small_notched_block(0.026) | {"precision": "float64"} | extra
-    setup = pf.Scene.from_dict(scene).build()
+    setup = pf.Scene.from_dict(_elastic_case(case)).build()
     sim, state, rng = setup.simulation, setup.state, np.random.default_rng(1)
     lat = sim.lattice
     intact = state.intact & jnp.asarray(rng.random(state.intact.shape) > 0.1)
@@ -144,14 +158,15 @@ def test_the_energies_elastic_energy_on_stacks_is_the_physics_one_with_its_gradi
     def physics(u, model, history):
         return pf.physics.elastic_energy(model, lat, u, intact, history)
 
-    def energies(u, model, history):
+    def elastic(u, model, history):
         s = eqx.tree_at(
             lambda s: (s.u, s.intact, s.history),
             state,
             (u, intact, history),
             is_leaf=lambda x: x is None,
         )
-        return pf.energies(eqx.tree_at(lambda s: s.model, sim, model), s, names="elastic")
+        sim_m = eqx.tree_at(lambda s: s.model, sim, model)
+        return pf.energies(sim_m, s, names="elastic")["elastic"]
 
     def gradients(f):
         grads = eqx.filter_jit(jax.grad(f, argnums=(0, 1, 2)))(*args)
@@ -162,11 +177,9 @@ def test_the_energies_elastic_energy_on_stacks_is_the_physics_one_with_its_gradi
             args[0], tangent
         )
 
-    def elastic(*a):
-        return energies(*a)["elastic"]
-
-    assert "scan" in str(jax.make_jaxpr(physics)(*args))
-    assert "scan" not in str(jax.make_jaxpr(elastic)(*args))
+    programs = [str(jax.make_jaxpr(f)(*args)) for f in (physics, elastic)]
+    assert "custom_jvp" in programs[1] and "custom_jvp" not in programs[0]
+    assert "scan" in programs[0] and ("scan" in programs[1]) == ("stacks" not in case)
     np.testing.assert_allclose(jax.jit(elastic)(*args), jax.jit(physics)(*args), rtol=1e-13)
     expected, got = gradients(physics), gradients(elastic)
     assert len(expected) == len(got) >= 3 + (history is not None)
